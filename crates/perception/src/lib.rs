@@ -1,0 +1,1 @@
+//! perception (work in progress; nothing is exported yet).

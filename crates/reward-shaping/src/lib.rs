@@ -1,0 +1,1 @@
+//! reward-shaping (work in progress; nothing is exported yet).

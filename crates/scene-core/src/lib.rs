@@ -1,0 +1,54 @@
+//! The scene model of objnav: AI2-THOR's iTHOR rooms as a navigable world.
+//!
+//! - [`ObjectType`]: the AI2-THOR object types by name;
+//! - [`SceneObject`] and [`Scene`]: objects with axis-aligned and oriented boxes, receptacle
+//!   links and the reachable 0.25 m [`Grid`];
+//! - [`DataDir`]: loads the 120 real scenes (AI2-THOR metadata dumps and ALFRED layouts), or a
+//!   user's own dump;
+//! - [`RoomType`], [`SceneId`] and [`Split`]: room types from FloorPlan numbers and the named
+//!   train/val/test splits;
+//! - [`AgentState`], [`Action`] and [`step`]: the offline grid controller of the reference code
+//!   (8 headings, diagonal moves, horizons 0/30);
+//! - [`StateGraph`]: dense state indices, the transition table and multi-source BFS for SPL.
+//!
+//! Coordinates are Unity's: metres, y up, x and z on the floor; rotation 0° faces +z and 90°
+//! faces +x. The agent stands at y ≈ 0.9 m with its camera 0.675 m higher ([`NavConfig`]).
+//!
+//! This crate knows nothing of rendering, rewards or neural networks.
+//!
+//! ```no_run
+//! use scene_core::{DataDir, NavConfig, SceneId};
+//! let data = DataDir::discover(None)?;
+//! let scene = data.load_scene("FloorPlan201".parse::<SceneId>()?)?;
+//! let graph = scene.state_graph(&NavConfig::default())?;
+//! assert_eq!(graph.len(), scene.grid.len() * 16);
+//! # Ok::<(), scene_core::Error>(())
+//! ```
+
+mod error;
+mod geometry;
+mod graph;
+mod loader;
+mod nav;
+pub mod npy;
+mod object;
+mod object_type;
+mod room;
+mod scene;
+#[cfg(feature = "test-support")]
+pub mod strategies;
+
+pub use error::{Error, Result};
+pub use geometry::{Aabb, Obb};
+pub use graph::{Distances, StateGraph, StateId, geodesic_metres};
+pub use loader::{
+    AssetDb, DATA_DIR_ENV, DataDir, layout_points, load_layout, load_objects, parse_objects,
+};
+pub use nav::{
+    Action, AgentState, DiagonalRule, Grid, GridPoint, NUM_ACTIONS, NUM_MOVES, NavConfig, Pose,
+    Rotation, Transition, step,
+};
+pub use object::{ObbSource, OrientedBox, SceneObject};
+pub use object_type::{NUM_OBJECT_TYPES, ObjectType, UnknownObjectType};
+pub use room::{RoomType, SceneId, Split, SplitPart};
+pub use scene::{Scene, SceneSummary};

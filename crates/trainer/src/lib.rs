@@ -1,0 +1,1 @@
+//! trainer (work in progress; nothing is exported yet).
