@@ -1,1 +1,25 @@
-//! Shared fixtures for the criterion benchmarks.
+//! Shared fixtures of objnav's criterion benchmarks.
+//!
+//! Benches use the real iTHOR data found by [`scene_core::DataDir::discover`] and seeded
+//! inputs, so runs on one machine compare like with like.
+
+use scene_core::{DataDir, Scene, SceneId};
+
+/// Loads a real scene for a benchmark.
+///
+/// # Panics
+/// When the data directory or the scene cannot be loaded: a benchmark without its input is
+/// meaningless.
+pub fn real_scene(name: &str) -> Scene {
+    let data = DataDir::discover(None).expect("iTHOR data (see the README) for benchmarks");
+    let id: SceneId = name.parse().expect("an iTHOR scene name");
+    data.load_scene(id).expect("the scene loads")
+}
+
+/// The data directory for benchmarks.
+///
+/// # Panics
+/// When no data directory is found.
+pub fn data_dir() -> DataDir {
+    DataDir::discover(None).expect("iTHOR data (see the README) for benchmarks")
+}

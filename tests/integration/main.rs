@@ -1,1 +1,3 @@
-//! Integration tests over the real iTHOR data.
+//! objnav's integration tests: one binary over the real iTHOR data.
+
+mod scenes;

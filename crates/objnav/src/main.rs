@@ -1,1 +1,184 @@
-fn main() {}
+//! `objnav`: the command line of the objnav toolkit.
+//!
+//! ```text
+//! objnav scenes [--split paper] [--json]          list the scenes
+//! objnav scene show FloorPlan201 --png map.png    draw a room from above
+//! ```
+//!
+//! Every command finds the iTHOR data through `--data-dir`, then `OBJNAV_DATA_DIR`, then a
+//! `shared/data` folder beside the working directory or one of its ancestors.
+
+use std::io::Write as _;
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+use clap::{Parser, Subcommand};
+use scene_core::{AgentState, DataDir, NavConfig, Rotation, SceneId, Split};
+
+mod map;
+
+#[derive(Parser)]
+#[command(
+    name = "objnav",
+    version,
+    about = "Reward shaping for object-goal navigation, in Rust"
+)]
+struct Cli {
+    /// Data directory holding ithor/ and priors/ (default: $OBJNAV_DATA_DIR, then
+    /// ../shared/data).
+    #[arg(long, global = true, env = "OBJNAV_DATA_DIR")]
+    data_dir: Option<PathBuf>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// List the scenes with room type, split part, objects, reachable points and states.
+    Scenes {
+        /// The split whose parts to show: paper, savn or ithor.
+        #[arg(long, default_value = "paper")]
+        split: Split,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Commands on one scene.
+    Scene {
+        #[command(subcommand)]
+        command: SceneCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum SceneCommand {
+    /// Draw a scene from above: floor, reachable grid, object boxes by type, an agent pose.
+    Show {
+        /// Scene name, e.g. FloorPlan201.
+        scene: SceneId,
+        /// Where to write the PNG.
+        #[arg(long)]
+        png: PathBuf,
+        /// Agent pose to draw: x,z,rotation,horizon (metres and degrees), e.g. 1.5,-2,90,0.
+        #[arg(long, value_parser = parse_pose)]
+        pose: Option<AgentState>,
+    },
+}
+
+/// Parses `x,z,rotation,horizon` (metres, degrees) into a grid state.
+fn parse_pose(s: &str) -> Result<AgentState, String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let [x, z, r, h] = parts[..] else {
+        return Err(format!("expected x,z,rotation,horizon, got `{s}`"));
+    };
+    let num = |v: &str, what: &str| -> Result<f32, String> {
+        v.parse::<f32>()
+            .ok()
+            .filter(|f| f.is_finite())
+            .ok_or_else(|| format!("{what} `{v}` is not a number"))
+    };
+    let step = NavConfig::default().grid_size;
+    let (x, z) = (num(x, "x")?, num(z, "z")?);
+    let snap = |v: f32, what: &str| -> Result<i32, String> {
+        let g = (v / step).round();
+        if (g * step - v).abs() > 0.01 {
+            Err(format!("{what} = {v} is not on the {step} m grid"))
+        } else {
+            Ok(g as i32)
+        }
+    };
+    let rotation =
+        Rotation::from_degrees(num(r, "rotation")?.round() as i32).map_err(|e| e.to_string())?;
+    Ok(AgentState {
+        x: snap(x, "x")?,
+        z: snap(z, "z")?,
+        rotation,
+        horizon: num(h, "horizon")?.round() as i32,
+    })
+}
+
+fn main() -> anyhow::Result<()> {
+    let cli = Cli::parse();
+    let data = DataDir::discover(cli.data_dir.as_deref())?;
+    match cli.command {
+        Command::Scenes { split, json } => scenes(&data, split, json),
+        Command::Scene {
+            command: SceneCommand::Show { scene, png, pose },
+        } => {
+            let s = data
+                .load_scene(scene)
+                .with_context(|| format!("cannot load {scene}"))?;
+            let cfg = NavConfig::default();
+            if let Some(p) = &pose
+                && !s.grid.contains(p.x, p.z)
+            {
+                anyhow::bail!(
+                    "pose ({}, {}) is not a reachable point of {scene}",
+                    p.x as f32 * cfg.grid_size,
+                    p.z as f32 * cfg.grid_size
+                );
+            }
+            map::write_map(&s, &cfg, pose.as_ref(), &png)?;
+            writeln!(std::io::stdout().lock(), "wrote {}", png.display())?;
+            Ok(())
+        }
+    }
+}
+
+fn scenes(data: &DataDir, split: Split, json: bool) -> anyhow::Result<()> {
+    let cfg = NavConfig::default();
+    let summaries = SceneId::all()
+        .map(|id| {
+            data.load_scene(id)
+                .map(|s| s.summary(split, &cfg))
+                .with_context(|| format!("cannot load {id}"))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let mut out = std::io::stdout().lock();
+    if json {
+        serde_json::to_writer_pretty(&mut out, &summaries)?;
+        writeln!(out)?;
+        return Ok(());
+    }
+    writeln!(
+        out,
+        "{:<14} {:<12} {:<6} {:>7} {:>6} {:>7} {:>7}",
+        "scene",
+        "room",
+        split.name(),
+        "objects",
+        "types",
+        "points",
+        "states"
+    )?;
+    for s in &summaries {
+        writeln!(
+            out,
+            "{:<14} {:<12} {:<6} {:>7} {:>6} {:>7} {:>7}",
+            s.name,
+            s.room_type.name(),
+            s.part.map_or("-", |p| p.name()),
+            s.objects,
+            s.object_types,
+            s.reachable_points,
+            s.states
+        )?;
+    }
+    writeln!(out, "{} scenes", summaries.len())?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn poses_parse_and_snap() {
+        let p = parse_pose("1.5,-2,90,30").unwrap();
+        assert_eq!((p.x, p.z, p.rotation.degrees(), p.horizon), (6, -8, 90, 30));
+        assert!(parse_pose("1.6,0,0,0").is_err());
+        assert!(parse_pose("1,0,30,0").is_err());
+        assert!(parse_pose("1,0,0").is_err());
+        assert!(parse_pose("a,0,0,0").is_err());
+    }
+}

@@ -87,7 +87,12 @@ impl Obb {
     /// degenerate).
     pub fn from_corners(corners: &[Point3<f32>; 8]) -> Option<Self> {
         let c0 = corners[0];
-        let edges = [corners[1] - c0, corners[3] - c0, corners[4] - c0];
+        let mut edges = [corners[1] - c0, corners[3] - c0, corners[4] - c0];
+        // Make the local y axis the edge closest to world up, so that "bottom" means bottom.
+        let up = (0..3)
+            .max_by(|a, b| edges[*a].y.abs().total_cmp(&edges[*b].y.abs()))
+            .unwrap_or(2);
+        edges.swap(1, up);
         let lengths = edges.map(|e| e.norm());
         if lengths.iter().any(|l| !l.is_finite()) {
             return None;

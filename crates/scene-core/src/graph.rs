@@ -396,10 +396,10 @@ mod tests {
             let goals: Vec<StateId> = goal_picks.iter().map(|i| StateId(i.index(sg.len()) as u32)).collect();
             let d = sg.distances_to(goals.iter().copied());
             let bf = brute_force(&sg, &goals);
-            for s in 0..sg.len() {
+            for (s, want) in bf.iter().enumerate() {
                 let id = StateId(s as u32);
                 let got = d.actions(id).unwrap_or(u32::MAX);
-                prop_assert_eq!(got, bf[s]);
+                prop_assert_eq!(got, *want);
                 // Zero exactly on the goal set.
                 prop_assert_eq!(got == 0, goals.contains(&id));
                 // Triangle property along every edge: d(s) <= 1 + d(t).

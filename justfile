@@ -1,0 +1,44 @@
+# objnav's everyday commands; `.ci/run` is the canonical CI list and needs no `just`.
+set shell := ["bash", "-euo", "pipefail", "-c"]
+
+_default:
+    @just --list --unsorted
+
+# Format everything.
+fmt:
+    cargo fmt --all
+
+# Check formatting, as CI does.
+fmt-check:
+    cargo fmt --all -- --check
+
+# Clippy with warnings as errors, as in CI.
+lint:
+    cargo clippy --workspace --all-targets --locked -- -D warnings
+
+# Unit, property, integration and golden tests, in release (burn's debug build is ~33x slower).
+test:
+    cargo test --workspace --release --locked
+
+# Longer property run of the pure crates.
+props n="1024":
+    PROPTEST_CASES={{n}} cargo test --release --locked -p reward-shaping -p scene-core
+
+# API docs with warnings as errors.
+doc:
+    RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked
+
+# Criterion benchmarks, e.g. `just bench --bench scene`.
+bench *args:
+    cargo bench -p benches {{args}}
+
+# Compile every bench and run each once (no timing).
+bench-check:
+    cargo test -p benches --benches --release --locked
+
+# Everything CI checks, cheapest first.
+ready: fmt-check lint test doc bench-check
+
+# Run the CI script itself.
+ci:
+    bash .ci/run
