@@ -1,1 +1,10 @@
-//! trainer (work in progress; nothing is exported yet).
+//! A3C training and the evaluation protocol of objnav (work in progress: metrics, returns,
+//! episodes).
+
+pub mod episodes;
+mod error;
+pub mod io;
+pub mod metrics;
+pub mod rollout;
+
+pub use error::{Error, Result};

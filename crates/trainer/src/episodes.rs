@@ -1,0 +1,506 @@
+//! Episodes: the training sampler of the reference (protocol §1.5), fixed evaluation sets, and
+//! the JSON episode file that `objnav eval` reads.
+//!
+//! # Episode file format
+//!
+//! ```json
+//! {
+//!   "format": "objnav-episodes", "version": 1,
+//!   "split": "paper", "part": "test", "seed": 10,
+//!   "episodes": [
+//!     {"scene": "FloorPlan21", "start": {"x": -1.5, "z": 2.0, "rotation": 90, "horizon": 0},
+//!      "target": "Toaster"}
+//!   ]
+//! }
+//! ```
+//!
+//! `start.x` and `start.z` are metres on the 0.25 m grid, `rotation` a multiple of 45°,
+//! `horizon` one of the configured horizons; `target` an AI2-THOR object type. A bare JSON list
+//! of episodes is accepted too, so a user can write one by hand.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::Arc;
+
+use rand::{Rng, RngExt, SeedableRng, seq::SliceRandom};
+use rand_chacha::ChaCha8Rng;
+use scene_core::{
+    AgentState, Distances, ObjectType, RoomType, Rotation, SceneId, Split, SplitPart, StateGraph,
+    StateId,
+};
+use serde::{Deserialize, Serialize};
+
+use crate::{Error, Result};
+
+/// Grid step of the episode file's metre coordinates.
+const STEP: f32 = 0.25;
+
+/// A start pose in the episode file: metres and degrees.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StartPose {
+    /// World x, metres.
+    pub x: f32,
+    /// World z, metres.
+    pub z: f32,
+    /// Heading, degrees (multiple of 45).
+    pub rotation: i32,
+    /// Camera horizon, degrees.
+    pub horizon: i32,
+}
+
+impl StartPose {
+    /// The pose of a grid state.
+    pub fn of(s: &AgentState) -> StartPose {
+        StartPose {
+            x: s.x as f32 * STEP,
+            z: s.z as f32 * STEP,
+            rotation: s.rotation.degrees() as i32,
+            horizon: s.horizon,
+        }
+    }
+
+    /// The grid state of the pose.
+    ///
+    /// # Errors
+    /// [`Error::Episodes`] when the position is off the grid or the rotation not a multiple of
+    /// 45°.
+    pub fn state(&self) -> Result<AgentState> {
+        let snap = |v: f32, what: &str| -> Result<i32> {
+            let g = (v / STEP).round();
+            if !v.is_finite() || (g * STEP - v).abs() > 0.01 {
+                return Err(Error::Episodes(format!("start {what} = {v} is not on the {STEP} m grid")));
+            }
+            Ok(g as i32)
+        };
+        Ok(AgentState {
+            x: snap(self.x, "x")?,
+            z: snap(self.z, "z")?,
+            rotation: Rotation::from_degrees(self.rotation)
+                .map_err(|e| Error::Episodes(e.to_string()))?,
+            horizon: self.horizon,
+        })
+    }
+}
+
+/// One navigation episode: a scene, a start state and a target type.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Episode {
+    /// The scene.
+    pub scene: SceneId,
+    /// Start pose.
+    pub start: StartPose,
+    /// Target object type.
+    pub target: ObjectType,
+}
+
+/// A stored set of episodes with its provenance.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeSet {
+    /// Always `objnav-episodes`.
+    pub format: String,
+    /// Format version (1).
+    pub version: u32,
+    /// Split the scenes come from, when generated.
+    #[serde(default)]
+    pub split: Option<Split>,
+    /// Part of the split, when generated.
+    #[serde(default)]
+    pub part: Option<SplitPart>,
+    /// Generator seed, when generated.
+    #[serde(default)]
+    pub seed: Option<u64>,
+    /// The episodes.
+    pub episodes: Vec<Episode>,
+}
+
+impl EpisodeSet {
+    /// The format tag.
+    pub const FORMAT: &'static str = "objnav-episodes";
+
+    /// Reads an episode file (the full form or a bare list).
+    ///
+    /// # Errors
+    /// [`Error::Io`] or [`Error::Episodes`] naming the file and what is wrong.
+    pub fn load(path: &Path) -> Result<EpisodeSet> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        let bad = |e: serde_json::Error| {
+            Error::Episodes(format!("{}: {e}", path.display()))
+        };
+        let value: serde_json::Value = serde_json::from_str(&text).map_err(bad)?;
+        let set = if value.is_array() {
+            EpisodeSet {
+                format: Self::FORMAT.into(),
+                version: 1,
+                split: None,
+                part: None,
+                seed: None,
+                episodes: serde_json::from_value(value).map_err(bad)?,
+            }
+        } else {
+            let set: EpisodeSet = serde_json::from_value(value).map_err(bad)?;
+            if set.format != Self::FORMAT || set.version != 1 {
+                return Err(Error::Episodes(format!(
+                    "{}: format {:?} version {} is not {} version 1",
+                    path.display(),
+                    set.format,
+                    set.version,
+                    Self::FORMAT
+                )));
+            }
+            set
+        };
+        for (i, e) in set.episodes.iter().enumerate() {
+            e.start
+                .state()
+                .map_err(|err| Error::Episodes(format!("{}: episode {i}: {err}", path.display())))?;
+        }
+        Ok(set)
+    }
+
+    /// Writes the set as pretty JSON (atomically: a temporary file, then a rename).
+    ///
+    /// # Errors
+    /// [`Error::Io`] when the file cannot be written.
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let text = serde_json::to_string_pretty(self).expect("episodes serialise");
+        crate::io::write_atomic(path, text.as_bytes())
+    }
+}
+
+/// What the task needs of one scene: its state graph and, for every object that is visible
+/// from at least one state, the states where it is.
+#[derive(Debug, Clone)]
+pub struct SceneTask {
+    /// The scene.
+    pub id: SceneId,
+    /// Its state graph.
+    pub graph: Arc<StateGraph>,
+    /// One entry per object instance visible from somewhere: (object index, type).
+    pub visible_instances: Vec<(u32, ObjectType)>,
+    goals: BTreeMap<ObjectType, Vec<StateId>>,
+}
+
+impl SceneTask {
+    /// Builds the task view from per-object visibility: `(object index, type, states where the
+    /// object is visible)`; objects never visible may be included with an empty list.
+    pub fn new(
+        id: SceneId,
+        graph: Arc<StateGraph>,
+        visibility: impl IntoIterator<Item = (u32, ObjectType, Vec<StateId>)>,
+    ) -> SceneTask {
+        let mut goals: BTreeMap<ObjectType, Vec<StateId>> = BTreeMap::new();
+        let mut visible_instances = Vec::new();
+        for (object, t, states) in visibility {
+            if states.is_empty() {
+                continue;
+            }
+            visible_instances.push((object, t));
+            goals.entry(t).or_default().extend(states);
+        }
+        for v in goals.values_mut() {
+            v.sort_unstable();
+            v.dedup();
+        }
+        visible_instances.sort_unstable();
+        SceneTask {
+            id,
+            graph,
+            visible_instances,
+            goals,
+        }
+    }
+
+    /// The room type.
+    pub fn room(&self) -> RoomType {
+        self.id.room_type()
+    }
+
+    /// States where some instance of `target` is visible (empty when none is).
+    pub fn goal_states(&self, target: ObjectType) -> &[StateId] {
+        self.goals.get(&target).map_or(&[], Vec::as_slice)
+    }
+
+    /// Shortest paths from every state to the goal states of `target`.
+    pub fn distances(&self, target: ObjectType) -> Distances {
+        self.graph.distances_to(self.goal_states(target).iter().copied())
+    }
+
+    /// Whether some instance of `target` is visible from some state.
+    pub fn has_target(&self, target: ObjectType) -> bool {
+        self.goals.contains_key(&target)
+    }
+}
+
+/// Target types per room type.
+pub trait Targets {
+    /// The target types of `room`.
+    fn targets(&self, room: RoomType) -> &[ObjectType];
+}
+
+impl<F> Targets for F
+where
+    F: Fn(RoomType) -> &'static [ObjectType],
+{
+    fn targets(&self, room: RoomType) -> &[ObjectType] {
+        self(room)
+    }
+}
+
+/// The reference's training-episode sampler, one per worker (protocol §1.5).
+///
+/// Room types are shuffled once (seeded) and then cycled; the scene is uniform over the room's
+/// scenes; the start is uniform over (point, rotation) at the first horizon (0° by default);
+/// the target is drawn uniformly over the object *instances* of the room's target types that
+/// are visible from somewhere, so types are weighted by their instance count.
+#[derive(Debug, Clone)]
+pub struct TrainSampler {
+    rooms: Vec<RoomType>,
+    next_room: usize,
+    by_room: BTreeMap<RoomType, Vec<usize>>,
+    rng: ChaCha8Rng,
+}
+
+impl TrainSampler {
+    /// A sampler over `tasks` (the training scenes), seeded with `seed` (the reference uses
+    /// `seed + worker rank`).
+    ///
+    /// # Errors
+    /// [`Error::Episodes`] when no task has a target of its room type.
+    pub fn new(tasks: &[SceneTask], targets: &dyn Targets, seed: u64) -> Result<TrainSampler> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut by_room: BTreeMap<RoomType, Vec<usize>> = BTreeMap::new();
+        for (i, t) in tasks.iter().enumerate() {
+            if targets.targets(t.room()).iter().any(|x| t.has_target(*x)) {
+                by_room.entry(t.room()).or_default().push(i);
+            }
+        }
+        if by_room.is_empty() {
+            return Err(Error::Episodes(
+                "no training scene contains a visible target of its room type".into(),
+            ));
+        }
+        let mut rooms: Vec<RoomType> = by_room.keys().copied().collect();
+        rooms.shuffle(&mut rng);
+        Ok(TrainSampler {
+            rooms,
+            next_room: 0,
+            by_room,
+            rng,
+        })
+    }
+
+    /// The next episode: `(task index, start state, target)`.
+    pub fn sample(&mut self, tasks: &[SceneTask], targets: &dyn Targets) -> (usize, AgentState, ObjectType) {
+        let room = self.rooms[self.next_room % self.rooms.len()];
+        self.next_room += 1;
+        let scenes = &self.by_room[&room];
+        let ti = scenes[self.rng.random_range(0..scenes.len())];
+        let task = &tasks[ti];
+        let wanted = targets.targets(room);
+        let candidates: Vec<ObjectType> = task
+            .visible_instances
+            .iter()
+            .map(|(_, t)| *t)
+            .filter(|t| wanted.contains(t))
+            .collect();
+        debug_assert!(!candidates.is_empty(), "scenes without targets were filtered out");
+        let target = candidates[self.rng.random_range(0..candidates.len())];
+        let start = random_start(&task.graph, &mut self.rng);
+        (ti, start, target)
+    }
+}
+
+/// A uniform (point, rotation) start at the first horizon.
+fn random_start(graph: &StateGraph, rng: &mut impl Rng) -> AgentState {
+    let p = rng.random_range(0..graph.points().len());
+    let r = rng.random_range(0..Rotation::COUNT as u32);
+    graph.state(graph.id_of(p, Rotation::from_steps(r), 0))
+}
+
+/// Generates a fixed evaluation set: `per_room` episodes for each room type, spread
+/// round-robin over the part's scenes; per episode a target drawn uniformly among the room's
+/// target types present (visible from somewhere) in the scene, and a start uniform over
+/// (point, rotation) at the first horizon from which the target is reachable.
+///
+/// Unlike the reference's generator, starts from which no goal state is reachable are redrawn,
+/// so every episode can be solved.
+///
+/// # Errors
+/// [`Error::Episodes`] when a room type has no usable scene in `tasks`.
+pub fn generate(
+    tasks: &[SceneTask],
+    targets: &dyn Targets,
+    split: Split,
+    part: SplitPart,
+    per_room: usize,
+    seed: u64,
+) -> Result<EpisodeSet> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut episodes = Vec::with_capacity(per_room * 4);
+    for room in RoomType::ALL {
+        let usable: Vec<&SceneTask> = tasks
+            .iter()
+            .filter(|t| {
+                t.room() == room
+                    && split.part_of(t.id) == part
+                    && targets.targets(room).iter().any(|x| t.has_target(*x))
+            })
+            .collect();
+        if usable.is_empty() {
+            if per_room > 0 && tasks.iter().any(|t| t.room() == room) {
+                return Err(Error::Episodes(format!(
+                    "no {part} scene of room type {room} has a visible target"
+                )));
+            }
+            continue;
+        }
+        let mut distances: BTreeMap<(SceneId, ObjectType), Distances> = BTreeMap::new();
+        for i in 0..per_room {
+            let task = usable[i % usable.len()];
+            let present: Vec<ObjectType> = targets
+                .targets(room)
+                .iter()
+                .copied()
+                .filter(|x| task.has_target(*x))
+                .collect();
+            let target = present[rng.random_range(0..present.len())];
+            let d = distances
+                .entry((task.id, target))
+                .or_insert_with(|| task.distances(target));
+            let mut start = random_start(&task.graph, &mut rng);
+            for _ in 0..10_000 {
+                let id = task.graph.id(&start).expect("sampled from the graph");
+                if d.actions(id).is_some() {
+                    break;
+                }
+                start = random_start(&task.graph, &mut rng);
+            }
+            episodes.push(Episode {
+                scene: task.id,
+                start: StartPose::of(&start),
+                target,
+            });
+        }
+    }
+    Ok(EpisodeSet {
+        format: EpisodeSet::FORMAT.into(),
+        version: 1,
+        split: Some(split),
+        part: Some(part),
+        seed: Some(seed),
+        episodes,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use scene_core::{Grid, GridPoint, NavConfig};
+
+    use super::*;
+
+    fn task(n: u32, objects: &[(ObjectType, u32)]) -> SceneTask {
+        let pts = (0..4)
+            .flat_map(|x| (0..4).map(move |z| GridPoint { x, z }))
+            .collect();
+        let grid = Grid::new(0.25, pts).unwrap();
+        let graph = Arc::new(StateGraph::build(&grid, &NavConfig::default()).unwrap());
+        let vis = objects
+            .iter()
+            .enumerate()
+            .map(|(i, (t, point))| {
+                let states = (0..8)
+                    .map(|r| graph.id_of(*point as usize, Rotation::from_steps(r), 0))
+                    .collect();
+                (i as u32, *t, states)
+            })
+            .collect::<Vec<_>>();
+        SceneTask::new(SceneId::new(n).unwrap(), graph, vis)
+    }
+
+    fn targets(room: RoomType) -> &'static [ObjectType] {
+        match room {
+            RoomType::Kitchen => &[ObjectType::Toaster, ObjectType::Apple],
+            RoomType::LivingRoom => &[ObjectType::Laptop],
+            RoomType::Bedroom => &[ObjectType::Pillow],
+            RoomType::Bathroom => &[ObjectType::Towel],
+        }
+    }
+
+    #[test]
+    fn sampler_weights_types_by_instances_and_cycles_rooms() {
+        let tasks = vec![
+            task(1, &[(ObjectType::Toaster, 0), (ObjectType::Apple, 3), (ObjectType::Apple, 5), (ObjectType::Apple, 9)]),
+            task(201, &[(ObjectType::Laptop, 2)]),
+        ];
+        let mut s = TrainSampler::new(&tasks, &targets, 7).unwrap();
+        let mut apples = 0;
+        let mut rooms = Vec::new();
+        for _ in 0..4000 {
+            let (ti, start, target) = s.sample(&tasks, &targets);
+            rooms.push(tasks[ti].room());
+            assert_eq!(start.horizon, 0);
+            if target == ObjectType::Apple {
+                apples += 1;
+            }
+        }
+        // Rooms alternate strictly.
+        assert!(rooms.windows(2).all(|w| w[0] != w[1]));
+        // 3 of 4 kitchen instances are apples: about 1500 of 2000 kitchen episodes.
+        assert!((1350..1650).contains(&apples), "{apples}");
+        // Same seed, same stream.
+        let mut a = TrainSampler::new(&tasks, &targets, 3).unwrap();
+        let mut b = TrainSampler::new(&tasks, &targets, 3).unwrap();
+        for _ in 0..50 {
+            assert_eq!(a.sample(&tasks, &targets), b.sample(&tasks, &targets));
+        }
+    }
+
+    #[test]
+    fn sampler_needs_a_target_somewhere() {
+        let tasks = vec![task(1, &[(ObjectType::Mug, 0)])];
+        assert!(TrainSampler::new(&tasks, &targets, 0).is_err());
+    }
+
+    #[test]
+    fn generated_sets_are_balanced_solvable_and_round_trip() {
+        let tasks = vec![
+            task(21, &[(ObjectType::Toaster, 0)]),
+            task(22, &[(ObjectType::Apple, 15)]),
+            task(1, &[(ObjectType::Apple, 15)]),
+        ];
+        let set = generate(&tasks, &targets, Split::Paper, SplitPart::Test, 10, 10).unwrap();
+        assert_eq!(set.episodes.len(), 10);
+        assert!(set.episodes.iter().all(|e| e.scene.number() != 1), "train scenes are not used");
+        assert_eq!(set.episodes.iter().filter(|e| e.scene.number() == 21).count(), 5);
+        for e in &set.episodes {
+            let t = tasks.iter().find(|t| t.id == e.scene).unwrap();
+            let id = t.graph.id(&e.start.state().unwrap()).unwrap();
+            assert!(t.distances(e.target).actions(id).is_some());
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("eps.json");
+        set.save(&path).unwrap();
+        assert_eq!(EpisodeSet::load(&path).unwrap(), set);
+        // The bare-list form loads too.
+        std::fs::write(&path, serde_json::to_string(&set.episodes).unwrap()).unwrap();
+        assert_eq!(EpisodeSet::load(&path).unwrap().episodes, set.episodes);
+        // Same seed, same set.
+        assert_eq!(generate(&tasks, &targets, Split::Paper, SplitPart::Test, 10, 10).unwrap(), set);
+    }
+
+    #[test]
+    fn bad_episode_files_name_the_problem() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("eps.json");
+        std::fs::write(&path, r#"[{"scene": "FloorPlan1", "start": {"x": 0.1, "z": 0, "rotation": 0, "horizon": 0}, "target": "Apple"}]"#).unwrap();
+        let err = EpisodeSet::load(&path).unwrap_err().to_string();
+        assert!(err.contains("episode 0") && err.contains("grid"), "{err}");
+        std::fs::write(&path, r#"[{"scene": "FloorPlan1", "start": {"x": 0, "z": 0, "rotation": 0, "horizon": 0}, "target": "Robot"}]"#).unwrap();
+        assert!(EpisodeSet::load(&path).unwrap_err().to_string().contains("Robot"));
+        std::fs::write(&path, "{").unwrap();
+        assert!(EpisodeSet::load(&path).is_err());
+    }
+}

@@ -1,0 +1,272 @@
+//! Evaluation metrics exactly as the reference computes them (protocol §5): success rate, SPL
+//! with path lengths in actions (and optionally metres), the `L ≥ 1` / `L ≥ 5` buckets, per
+//! room type, and mean and standard deviation over runs.
+
+use std::collections::BTreeMap;
+
+use scene_core::{ObjectType, RoomType};
+use serde::{Deserialize, Serialize};
+
+/// How SPL measures path length.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PathMetric {
+    /// Actions on the state graph, rotations and looks included, the optimal length being the
+    /// node count of the BFS path (= optimal actions + Done). The reference's convention.
+    #[default]
+    Actions,
+    /// Metres travelled on the floor (Habitat's): turning is free.
+    Metres,
+}
+
+/// What one evaluation episode produced.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeResult {
+    /// Scene name.
+    pub scene: String,
+    /// Room type.
+    pub room: RoomType,
+    /// Target type.
+    pub target: ObjectType,
+    /// Whether the episode ended with a successful Done.
+    pub success: bool,
+    /// Actions taken, Done and failed moves included.
+    pub length: u32,
+    /// Optimal episode length `L` (node count of the shortest path to a state where the target
+    /// is visible, i.e. optimal actions + Done); `None` when no such state is reachable.
+    pub optimal: Option<u32>,
+    /// Metres travelled.
+    pub travelled_m: f32,
+    /// Geodesic metres from the start to the nearest point from which the target is visible.
+    pub optimal_m: Option<f32>,
+    /// Sum of rewards.
+    pub reward: f32,
+}
+
+impl EpisodeResult {
+    /// SPL of this episode under `metric`: `S · L / max(P, L)`; 0 on failure or an unreachable
+    /// goal.
+    pub fn spl(&self, metric: PathMetric) -> f64 {
+        if !self.success {
+            return 0.0;
+        }
+        match metric {
+            PathMetric::Actions => match self.optimal {
+                Some(l) => f64::from(l) / f64::from(self.length.max(l)),
+                None => 0.0,
+            },
+            PathMetric::Metres => match self.optimal_m {
+                Some(l) => {
+                    let p = self.travelled_m.max(l);
+                    if p <= 0.0 { 1.0 } else { f64::from(l) / f64::from(p) }
+                }
+                None => 0.0,
+            },
+        }
+    }
+
+    /// Whether the episode falls in the `L ≥ k` bucket (an unreachable goal counts as
+    /// infinitely long, as in the reference).
+    pub fn in_bucket(&self, k: u32) -> bool {
+        self.optimal.is_none_or(|l| l >= k)
+    }
+}
+
+/// Success rate and SPL over a set of episodes.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Rates {
+    /// Number of episodes.
+    pub episodes: usize,
+    /// Success rate in [0, 1].
+    pub success: f64,
+    /// Mean SPL in [0, 1].
+    pub spl: f64,
+}
+
+impl Rates {
+    fn of<'a>(results: impl Iterator<Item = &'a EpisodeResult>, metric: PathMetric) -> Rates {
+        let (mut n, mut s, mut spl) = (0usize, 0usize, 0.0f64);
+        for r in results {
+            n += 1;
+            s += usize::from(r.success);
+            spl += r.spl(metric);
+        }
+        if n == 0 {
+            return Rates::default();
+        }
+        Rates {
+            episodes: n,
+            success: s as f64 / n as f64,
+            spl: spl / n as f64,
+        }
+    }
+}
+
+/// The reference's table: all episodes (`L ≥ 1`) and `L ≥ 5`, pooled and per room type.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Summary {
+    /// The SPL path metric used.
+    pub metric: PathMetric,
+    /// All episodes (`L ≥ 1`).
+    pub all: Rates,
+    /// Episodes with `L ≥ 5`.
+    pub long: Rates,
+    /// Per room type: (`L ≥ 1`, `L ≥ 5`).
+    pub per_room: BTreeMap<RoomType, (Rates, Rates)>,
+}
+
+impl Summary {
+    /// Pools `results` (means over all episodes, no per-room averaging, as the reference).
+    pub fn of(results: &[EpisodeResult], metric: PathMetric) -> Summary {
+        let mut per_room = BTreeMap::new();
+        for room in RoomType::ALL {
+            let rs: Vec<&EpisodeResult> = results.iter().filter(|r| r.room == room).collect();
+            if !rs.is_empty() {
+                per_room.insert(
+                    room,
+                    (
+                        Rates::of(rs.iter().copied(), metric),
+                        Rates::of(rs.iter().copied().filter(|r| r.in_bucket(5)), metric),
+                    ),
+                );
+            }
+        }
+        Summary {
+            metric,
+            all: Rates::of(results.iter(), metric),
+            long: Rates::of(results.iter().filter(|r| r.in_bucket(5)), metric),
+            per_room,
+        }
+    }
+}
+
+/// Mean and standard deviation of a statistic over runs.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct MeanStd {
+    /// Mean over runs.
+    pub mean: f64,
+    /// Population standard deviation over runs (`statistics.pstdev`, as the reference's
+    /// `full_eval.py`); 0 for a single run.
+    pub std: f64,
+    /// Number of runs.
+    pub runs: usize,
+}
+
+impl MeanStd {
+    /// Mean and population standard deviation of `xs`.
+    pub fn of(xs: &[f64]) -> MeanStd {
+        if xs.is_empty() {
+            return MeanStd::default();
+        }
+        let n = xs.len() as f64;
+        let mean = xs.iter().sum::<f64>() / n;
+        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n;
+        MeanStd {
+            mean,
+            std: var.sqrt(),
+            runs: xs.len(),
+        }
+    }
+}
+
+/// The four headline numbers over several runs (SR and SPL, `L ≥ 1` and `L ≥ 5`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct RunStats {
+    /// Success rate, all episodes.
+    pub success: MeanStd,
+    /// SPL, all episodes.
+    pub spl: MeanStd,
+    /// Success rate, `L ≥ 5`.
+    pub success_long: MeanStd,
+    /// SPL, `L ≥ 5`.
+    pub spl_long: MeanStd,
+}
+
+impl RunStats {
+    /// Statistics over the summaries of several runs.
+    pub fn of(runs: &[Summary]) -> RunStats {
+        let pick = |f: &dyn Fn(&Summary) -> f64| MeanStd::of(&runs.iter().map(f).collect::<Vec<_>>());
+        RunStats {
+            success: pick(&|s| s.all.success),
+            spl: pick(&|s| s.all.spl),
+            success_long: pick(&|s| s.long.success),
+            spl_long: pick(&|s| s.long.spl),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use approx::assert_relative_eq;
+
+    use super::*;
+
+    fn ep(success: bool, length: u32, optimal: Option<u32>, room: RoomType) -> EpisodeResult {
+        EpisodeResult {
+            scene: "FloorPlan21".into(),
+            room,
+            target: ObjectType::Toaster,
+            success,
+            length,
+            optimal,
+            travelled_m: 0.0,
+            optimal_m: None,
+            reward: 0.0,
+        }
+    }
+
+    #[test]
+    fn spl_of_scripted_episodes() {
+        // Optimal 4 nodes (3 moves + Done), took 8 actions: 0.5.
+        assert_relative_eq!(ep(true, 8, Some(4), RoomType::Kitchen).spl(PathMetric::Actions), 0.5);
+        assert_relative_eq!(ep(false, 4, Some(4), RoomType::Kitchen).spl(PathMetric::Actions), 0.0);
+        assert_relative_eq!(ep(true, 4, None, RoomType::Kitchen).spl(PathMetric::Actions), 0.0);
+        // A length below the optimum cannot happen, but SPL stays in [0, 1].
+        assert_relative_eq!(ep(true, 2, Some(4), RoomType::Kitchen).spl(PathMetric::Actions), 1.0);
+        let mut m = ep(true, 5, Some(3), RoomType::Kitchen);
+        m.optimal_m = Some(1.0);
+        m.travelled_m = 2.5;
+        assert_relative_eq!(m.spl(PathMetric::Metres), 0.4);
+        m.optimal_m = Some(0.0);
+        m.travelled_m = 0.0;
+        assert_relative_eq!(m.spl(PathMetric::Metres), 1.0);
+    }
+
+    #[test]
+    fn buckets_and_pooling() {
+        let rs = vec![
+            ep(true, 4, Some(2), RoomType::Kitchen),  // L<5: SPL 0.5
+            ep(true, 10, Some(5), RoomType::Kitchen), // L≥5: SPL 0.5
+            ep(false, 30, Some(9), RoomType::Bedroom),
+            ep(false, 30, None, RoomType::Bedroom), // unreachable counts as long
+        ];
+        let s = Summary::of(&rs, PathMetric::Actions);
+        assert_eq!(s.all.episodes, 4);
+        assert_relative_eq!(s.all.success, 0.5);
+        assert_relative_eq!(s.all.spl, 0.25);
+        assert_eq!(s.long.episodes, 3);
+        assert_relative_eq!(s.long.success, 1.0 / 3.0);
+        assert_relative_eq!(s.long.spl, 0.5 / 3.0);
+        let (k_all, k_long) = s.per_room[&RoomType::Kitchen];
+        assert_relative_eq!(k_all.success, 1.0);
+        assert_eq!(k_long.episodes, 1);
+        assert!(!s.per_room.contains_key(&RoomType::Bathroom));
+        assert_eq!(Summary::of(&[], PathMetric::Actions).all.episodes, 0);
+    }
+
+    #[test]
+    fn mean_and_population_std() {
+        let m = MeanStd::of(&[0.2, 0.4]);
+        assert_relative_eq!(m.mean, 0.3);
+        assert_relative_eq!(m.std, 0.1);
+        assert_relative_eq!(MeanStd::of(&[0.5]).std, 0.0);
+        let runs = vec![
+            Summary::of(&[ep(true, 4, Some(4), RoomType::Kitchen)], PathMetric::Actions),
+            Summary::of(&[ep(false, 4, Some(4), RoomType::Kitchen)], PathMetric::Actions),
+        ];
+        let st = RunStats::of(&runs);
+        assert_relative_eq!(st.success.mean, 0.5);
+        assert_relative_eq!(st.success.std, 0.5);
+        assert_eq!(st.spl.runs, 2);
+    }
+}
