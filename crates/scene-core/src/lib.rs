@@ -42,7 +42,8 @@ pub use error::{Error, Result};
 pub use geometry::{Aabb, Obb};
 pub use graph::{Distances, StateGraph, StateId, geodesic_metres};
 pub use loader::{
-    AssetDb, DATA_DIR_ENV, DataDir, layout_points, load_layout, load_objects, parse_objects,
+    AssetDb, DATA_DIR_ENV, DataDir, layout_points, load_layout, load_objects, objects_to_json,
+    parse_objects,
 };
 pub use nav::{
     Action, AgentState, DiagonalRule, Grid, GridPoint, NUM_ACTIONS, NUM_MOVES, NavConfig, Pose,

@@ -602,6 +602,53 @@ fn solve_yawed_size(aabb: &Aabb, yaw_deg: f32) -> Option<Vector3<f32>> {
     (a > 0.01 && b > 0.01).then(|| Vector3::new(a, aabb.size.y, b))
 }
 
+/// Writes objects back as an AI2-THOR `metadata["objects"]` list (the fields this loader
+/// reads), so scenes edited or generated in Rust can be saved and loaded again.
+///
+/// Parent indices become `parentReceptacles` objectIds; simulator oriented boxes become
+/// `objectOrientedBoundingBox.cornerPoints` (other oriented boxes are derived data and are
+/// rebuilt on load).
+pub fn objects_to_json(objects: &[SceneObject]) -> Value {
+    let v3 = |v: &Vector3<f32>| serde_json::json!({"x": v.x, "y": v.y, "z": v.z});
+    let list = objects
+        .iter()
+        .map(|o| {
+            let obb = match &o.obb {
+                Some(OrientedBox {
+                    obb,
+                    source: ObbSource::Simulator,
+                }) => {
+                    let c = obb.corners();
+                    // AI2-THOR's corner order: 0 and its neighbours 1, 3, 4 (see Obb::from_corners).
+                    let order = [0usize, 1, 3, 2, 4, 5, 7, 6];
+                    let pts: Vec<Value> = order
+                        .iter()
+                        .map(|&i| serde_json::json!([c[i].x, c[i].y, c[i].z]))
+                        .collect();
+                    serde_json::json!({ "cornerPoints": pts })
+                }
+                _ => Value::Null,
+            };
+            let parents: Vec<&str> = o.parents.iter().map(|&p| objects[p].id.as_str()).collect();
+            serde_json::json!({
+                "objectId": o.id,
+                "objectType": o.object_type.name(),
+                "assetId": o.asset_id.clone().unwrap_or_default(),
+                "position": v3(&o.position.coords),
+                "rotation": v3(&o.rotation),
+                "axisAlignedBoundingBox": {"center": v3(&o.aabb.center.coords), "size": v3(&o.aabb.size)},
+                "objectOrientedBoundingBox": obb,
+                "parentReceptacles": if parents.is_empty() { Value::Null } else { serde_json::json!(parents) },
+                "receptacle": o.receptacle,
+                "pickupable": o.pickupable,
+                "visible": o.sim_visible,
+                "distance": o.sim_distance,
+            })
+        })
+        .collect();
+    Value::Array(list)
+}
+
 fn read_text(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).map_err(|source| Error::Io {
         path: path.to_owned(),
@@ -939,6 +986,77 @@ mod tests {
             layout_points(&wide, p(), 0.25),
             Err(Error::NpyShape { .. })
         ));
+    }
+
+    fn arb_object(i: usize) -> impl proptest::strategy::Strategy<Value = SceneObject> {
+        use proptest::prelude::*;
+        let coord = -5.0f32..5.0;
+        (
+            0..ObjectType::ALL.len(),
+            (coord.clone(), 0.0f32..2.5, coord.clone()),
+            (0.01f32..2.0, 0.01f32..2.0, 0.01f32..2.0),
+            0.0f32..360.0,
+            any::<(bool, bool, Option<bool>)>(),
+            prop::option::of(0.0f32..10.0),
+        )
+            .prop_map(
+                move |(t, (x, y, z), (sx, sy, sz), yaw, (rec, pick, vis), dist)| {
+                    let object_type = ObjectType::ALL[t];
+                    SceneObject {
+                        id: format!("{}|{i}", object_type.name()),
+                        object_type,
+                        asset_id: None,
+                        position: Point3::new(x, y, z),
+                        rotation: Vector3::new(0.0, yaw, 0.0),
+                        aabb: Aabb::new(Point3::new(x, y, z), Vector3::new(sx, sy, sz)),
+                        obb: pick.then(|| OrientedBox {
+                            obb: Obb::from_yaw(Point3::new(x, y, z), Vector3::new(sx, sy, sz), yaw),
+                            source: ObbSource::Simulator,
+                        }),
+                        parents: Vec::new(),
+                        receptacle: rec,
+                        pickupable: pick,
+                        sim_visible: vis,
+                        sim_distance: dist,
+                    }
+                },
+            )
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { cases: 64, ..Default::default() })]
+        #[test]
+        fn export_then_load_round_trips(
+            objs in (arb_object(0), arb_object(1), arb_object(2)),
+            parent in proptest::option::of(0usize..3),
+        ) {
+            let mut objects = vec![objs.0, objs.1, objs.2];
+            if let Some(p) = parent {
+                objects[(p + 1) % 3].parents = vec![p];
+            }
+            let text = serde_json::to_string(&objects_to_json(&objects)).unwrap();
+            let back = parse_objects(&text, p(), None).unwrap();
+            proptest::prop_assert_eq!(back.len(), 3);
+            for (a, b) in objects.iter().zip(&back) {
+                proptest::prop_assert_eq!(&a.id, &b.id);
+                proptest::prop_assert_eq!(a.object_type, b.object_type);
+                proptest::prop_assert_eq!(&a.parents, &b.parents);
+                proptest::prop_assert_eq!((a.receptacle, a.pickupable, a.sim_visible), (b.receptacle, b.pickupable, b.sim_visible));
+                proptest::prop_assert!((a.aabb.center - b.aabb.center).norm() < 1e-5);
+                proptest::prop_assert!((a.aabb.size - b.aabb.size).norm() < 1e-5);
+                match (&a.obb, &b.obb) {
+                    (Some(x), Some(y)) => {
+                        proptest::prop_assert!((x.obb.center - y.obb.center).norm() < 1e-4);
+                        for c in x.obb.corners() {
+                            proptest::prop_assert!(y.obb.contains(&c, 1e-3));
+                        }
+                    }
+                    // Derived boxes of turned furniture are rebuilt on load.
+                    (None, None | Some(OrientedBox { source: ObbSource::Solved | ObbSource::AssetDatabase, .. })) => {}
+                    (x, y) => proptest::prop_assert!(false, "obb mismatch {:?} vs {:?}", x, y),
+                }
+            }
+        }
     }
 
     #[test]
