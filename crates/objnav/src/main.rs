@@ -3,6 +3,8 @@
 //! ```text
 //! objnav scenes [--split paper] [--json]          list the scenes
 //! objnav scene show FloorPlan201 --png map.png    draw a room from above
+//! objnav render FloorPlan1 --pose=-1,1,270,30     depth and instance PNGs of a pose
+//! objnav prepare --resolution 128                 render and store every state
 //! ```
 //!
 //! Every command finds the iTHOR data through `--data-dir`, then `OBJNAV_DATA_DIR`, then a
@@ -15,6 +17,8 @@ use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 use scene_core::{AgentState, DataDir, NavConfig, Rotation, SceneId, Split};
 
+mod cmd_prepare;
+mod cmd_render;
 mod map;
 
 #[derive(Parser)]
@@ -48,6 +52,10 @@ enum Command {
         #[command(subcommand)]
         command: SceneCommand,
     },
+    /// Render what the agent sees at a pose: colour-mapped depth and instance PNGs.
+    Render(cmd_render::Args),
+    /// Render every state of the chosen scenes once and store the observations.
+    Prepare(cmd_prepare::Args),
 }
 
 #[derive(Subcommand)]
@@ -60,7 +68,7 @@ enum SceneCommand {
         #[arg(long)]
         png: PathBuf,
         /// Agent pose to draw: x,z,rotation,horizon (metres and degrees), e.g. 1.5,-2,90,0.
-        #[arg(long, value_parser = parse_pose)]
+        #[arg(long, value_parser = parse_pose, allow_hyphen_values = true)]
         pose: Option<AgentState>,
     },
 }
@@ -102,6 +110,8 @@ fn main() -> anyhow::Result<()> {
     let data = DataDir::discover(cli.data_dir.as_deref())?;
     match cli.command {
         Command::Scenes { split, json } => scenes(&data, split, json),
+        Command::Render(args) => cmd_render::run(args, &data),
+        Command::Prepare(args) => cmd_prepare::run(args, &data),
         Command::Scene {
             command: SceneCommand::Show { scene, png, pose },
         } => {

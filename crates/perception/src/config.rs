@@ -6,6 +6,21 @@ use serde::{Deserialize, Serialize};
 use crate::noise::NoiseConfig;
 use crate::{Error, Result};
 
+/// Which distance decides whether an object in frame is near enough to be visible
+/// (see [`crate::visibility`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum VisibilityRule {
+    /// The horizontal distance from the agent's vertical axis to the object's box, wherever
+    /// the object is seen (AI2-THOR's capsule overlap with the object's collider). The default:
+    /// it agrees best with AI2-THOR's flags.
+    #[default]
+    ObjectExtent,
+    /// The smallest horizontal distance from the agent's vertical axis to a surface point of
+    /// the object seen in the frame.
+    SeenPoint,
+}
+
 /// Everything that changes what a state shows; part of every prepared scene's fingerprint.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -19,6 +34,8 @@ pub struct PerceptionConfig {
     /// AI2-THOR's `visibilityDistance`: an object is visible when a surface point seen in the
     /// frame lies within this horizontal distance (metres) of the agent's vertical axis.
     pub visibility_distance: f32,
+    /// Which distance the visibility rule compares with `visibility_distance`.
+    pub visibility_rule: VisibilityRule,
     /// The ceiling is at least this high above the floor (metres); see [`crate::World`].
     pub min_ceiling: f32,
     /// The grid, horizons and camera height of the agent (its states are what gets prepared).
@@ -33,6 +50,7 @@ impl Default for PerceptionConfig {
             resolution: 300,
             fov_deg: 90.0,
             visibility_distance: 1.5,
+            visibility_rule: VisibilityRule::default(),
             min_ceiling: 2.5,
             nav: NavConfig::default(),
             noise: NoiseConfig::default(),

@@ -2,7 +2,7 @@
 
 /// FNV-1a, 64 bit. Stable across platforms and Rust versions (unlike `DefaultHasher`).
 #[derive(Debug, Clone, Copy)]
-pub struct Fnv(u64);
+pub(crate) struct Fnv(u64);
 
 impl Default for Fnv {
     fn default() -> Self {
@@ -12,12 +12,12 @@ impl Default for Fnv {
 
 impl Fnv {
     /// A fresh hasher.
-    pub const fn new() -> Self {
+    pub(crate) const fn new() -> Self {
         Fnv(0xcbf2_9ce4_8422_2325)
     }
 
     /// Feeds bytes.
-    pub fn write(&mut self, bytes: &[u8]) {
+    pub(crate) fn write(&mut self, bytes: &[u8]) {
         for b in bytes {
             self.0 ^= u64::from(*b);
             self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
@@ -25,17 +25,12 @@ impl Fnv {
     }
 
     /// Feeds an `f32` by its bit pattern.
-    pub fn write_f32(&mut self, x: f32) {
-        self.write(&x.to_le_bytes());
-    }
-
-    /// Feeds a `u64`.
-    pub fn write_u64(&mut self, x: u64) {
+    pub(crate) fn write_f32(&mut self, x: f32) {
         self.write(&x.to_le_bytes());
     }
 
     /// The digest.
-    pub const fn finish(&self) -> u64 {
+    pub(crate) const fn finish(&self) -> u64 {
         self.0
     }
 }

@@ -82,8 +82,10 @@ pub struct Detection {
     pub object_depth: f32,
     /// Euclidean distance (metres) from the camera to the centre of the object's box.
     pub distance: f32,
-    /// Smallest horizontal distance (metres) from the agent's vertical axis to a surface point
-    /// of the object seen in the frame; visible iff this is within the visibility distance.
+    /// The horizontal distance (metres) the visibility rule compares: from the agent's
+    /// vertical axis to the object's box (default rule) or to the nearest surface point of it
+    /// seen in the frame ([`crate::VisibilityRule`]); visible iff it is within the visibility
+    /// distance. Infinite for spurious detections.
     pub horizontal_distance: f32,
 }
 
@@ -207,7 +209,13 @@ mod tests {
         let d = det(3, ObjectType::Apple, true);
         assert_eq!(d.box_area(), 800);
         approx::assert_relative_eq!(d.box_area_fraction(100, 100), 0.08);
-        assert_eq!(d.bbox_scaled(100, 300), [30.0, 60.0, 90.0, 180.0]);
+        for (a, b) in d
+            .bbox_scaled(100, 300)
+            .iter()
+            .zip([30.0, 60.0, 90.0, 180.0])
+        {
+            approx::assert_relative_eq!(*a, b);
+        }
         let dets = [det(1, ObjectType::Bowl, false), d];
         let semantic = vec![255u8; 3 * CELLS];
         let depth = vec![2.5f32; CELLS];
@@ -221,7 +229,10 @@ mod tests {
         };
         assert_eq!(obs.nodes(), 2);
         assert!(obs.is_visible(3) && !obs.is_visible(1));
-        assert_eq!(obs.detection(1).map(|d| d.object_type), Some(ObjectType::Bowl));
+        assert_eq!(
+            obs.detection(1).map(|d| d.object_type),
+            Some(ObjectType::Bowl)
+        );
         assert!(obs.detection(2).is_none());
         assert!(obs.type_visible(ObjectType::Apple) && !obs.type_visible(ObjectType::Bowl));
         let mut out = vec![0.0; feature_channels(2) * CELLS];

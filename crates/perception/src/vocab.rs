@@ -81,11 +81,12 @@ impl Vocabulary {
             path: path.to_owned(),
             source,
         })?;
-        Self::from_names(text.lines().map(str::trim).filter(|l| !l.is_empty()))
-            .map_err(|reason| Error::Vocabulary {
+        Self::from_names(text.lines().map(str::trim).filter(|l| !l.is_empty())).map_err(|reason| {
+            Error::Vocabulary {
                 path: path.to_owned(),
                 reason,
-            })
+            }
+        })
     }
 
     /// A vocabulary from node names in node order.

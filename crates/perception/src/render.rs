@@ -1,0 +1,616 @@
+//! Ray casting depth and instance frames against a scene's boxes and its room shell.
+//!
+//! # What is rendered
+//!
+//! - Every object except the `Floor` as its tightest box ([`SceneObject::best_box`]: oriented
+//!   where AI2-THOR or the asset database gives a rotation, else axis-aligned).
+//! - **Open receptacles.** A box hides what lies inside it, which is right for closed fridges,
+//!   cabinets, drawers, microwaves, safes and boxes, but wrong for shelves, sinks, bowls,
+//!   sofas and the like whose contents AI2-THOR shows. So for a receptacle of any other type,
+//!   a ray that enters its box and then, before leaving it, enters the box of an object
+//!   contained in it (listed among the object's parents, or with its box centre inside the
+//!   receptacle's box, and smaller) reports that object instead (nested up to 4 levels).
+//! - A box that contains the camera is ignored (the agent never stands inside furniture; the
+//!   ALFRED grid touches a few over-covering axis-aligned boxes).
+//! - **The room shell** is one axis-aligned box: its x/z footprint is the `Floor` object's box
+//!   grown to cover every reachable grid point and every object box; its bottom is the top of
+//!   the floor box; its top (the ceiling) is the highest object top, and at least
+//!   `min_ceiling` (2.5 m) above the floor. Rays that hit no object end on this shell and are
+//!   labelled [`FLOOR`], [`WALL`] or [`CEILING`]. iTHOR stores no walls, so L-shaped rooms
+//!   and doorways are not modelled: beyond the rectangle's true walls the shell shows a wall
+//!   farther away.
+//!
+//! # Acceleration
+//!
+//! Per frame the boxes are culled against the view frustum and sorted by the smallest depth
+//! any of their points can have. The frame is cut into 8×8-pixel tiles; each tile keeps the
+//! boxes whose bounding sphere meets its sub-frustum, and each ray tests them in depth order
+//! and stops at the first whose depth bound exceeds the best hit. The room shell is hit
+//! analytically. All rays start at the eye, so each box's origin in its own frame is computed
+//! once per frame.
+
+use nalgebra::{Point3, Vector3};
+use scene_core::{ObjectType, Scene, SceneObject};
+
+use crate::camera::Camera;
+use crate::{Error, Result};
+
+/// Instance id of a floor pixel.
+pub const FLOOR: u16 = u16::MAX - 3;
+/// Instance id of a wall pixel.
+pub const WALL: u16 = u16::MAX - 2;
+/// Instance id of a ceiling pixel.
+pub const CEILING: u16 = u16::MAX - 1;
+/// Instance id of a pixel whose ray leaves the room shell (the camera outside the shell).
+pub const MISS: u16 = u16::MAX;
+/// Instance ids at or above this one are background (floor, wall, ceiling, miss).
+pub const FIRST_BACKGROUND: u16 = FLOOR;
+
+/// Whether an instance id names an object (not floor, wall, ceiling or a miss).
+#[inline]
+pub const fn is_object(id: u16) -> bool {
+    id < FIRST_BACKGROUND
+}
+
+const TILE: u32 = 8;
+
+/// Receptacle types that hide what they contain (AI2-THOR's openables, closed at reset).
+const CLOSED_TYPES: &[ObjectType] = &[
+    ObjectType::Fridge,
+    ObjectType::Cabinet,
+    ObjectType::Drawer,
+    ObjectType::Microwave,
+    ObjectType::Safe,
+    ObjectType::Box,
+    ObjectType::Laptop,
+];
+
+/// A box prepared for ray tests.
+#[derive(Debug, Clone, Copy)]
+struct Prim {
+    center: Vector3<f32>,
+    /// Rows are the box's local axes in world coordinates (world → local).
+    axes: [Vector3<f32>; 3],
+    half: Vector3<f32>,
+    axis_aligned: bool,
+    radius: f32,
+    object: u16,
+    /// Range of this box's contained boxes in `World::children`.
+    children: (u32, u32),
+}
+
+/// The scene prepared for ray casting; cheap to share between threads.
+#[derive(Debug, Clone)]
+pub struct World {
+    prims: Vec<Prim>,
+    /// Prim indices of contained objects, grouped per open receptacle.
+    children: Vec<u32>,
+    /// Object index → prim index (`u32::MAX` for the floor).
+    prim_of: Vec<u32>,
+    room_min: Vector3<f32>,
+    room_max: Vector3<f32>,
+    floor_object: usize,
+    object_count: usize,
+}
+
+/// A candidate box of one frame.
+#[derive(Debug, Clone, Copy)]
+struct Cand {
+    prim: u32,
+    zmin: f32,
+    /// The eye in the box's local frame.
+    origin: Vector3<f32>,
+    /// Bounding-sphere centre relative to the eye.
+    rel: Vector3<f32>,
+    radius: f32,
+}
+
+/// A depth and instance frame, with reusable scratch space for rendering into it.
+#[derive(Debug, Clone, Default)]
+pub struct Frame {
+    width: u32,
+    height: u32,
+    depth: Vec<f32>,
+    instance: Vec<u16>,
+    cands: Vec<Cand>,
+    tile: Vec<u32>,
+}
+
+impl Frame {
+    /// An empty frame of `width × height` pixels.
+    pub fn new(width: u32, height: u32) -> Self {
+        let n = width as usize * height as usize;
+        Frame {
+            width,
+            height,
+            depth: vec![0.0; n],
+            instance: vec![MISS; n],
+            cands: Vec::new(),
+            tile: Vec::new(),
+        }
+    }
+
+    /// Width in pixels.
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    /// Height in pixels.
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// Depth per pixel (row-major, row 0 at the top), metres along the camera's forward axis.
+    pub fn depth(&self) -> &[f32] {
+        &self.depth
+    }
+
+    /// Mutable depth (for noise models).
+    pub fn depth_mut(&mut self) -> &mut [f32] {
+        &mut self.depth
+    }
+
+    /// Instance id per pixel: an object index, or [`FLOOR`], [`WALL`], [`CEILING`], [`MISS`].
+    pub fn instance(&self) -> &[u16] {
+        &self.instance
+    }
+
+    /// Depth at `(x, y)`.
+    pub fn depth_at(&self, x: u32, y: u32) -> f32 {
+        self.depth[(y * self.width + x) as usize]
+    }
+
+    /// Instance at `(x, y)`.
+    pub fn instance_at(&self, x: u32, y: u32) -> u16 {
+        self.instance[(y * self.width + x) as usize]
+    }
+
+    /// A stable digest of the depth (bit patterns) and instance images (golden tests).
+    pub fn digest(&self) -> u64 {
+        let mut h = crate::hash::Fnv::new();
+        h.write(&self.width.to_le_bytes());
+        h.write(&self.height.to_le_bytes());
+        for d in &self.depth {
+            h.write_f32(*d);
+        }
+        for i in &self.instance {
+            h.write(&i.to_le_bytes());
+        }
+        h.finish()
+    }
+
+    fn resize(&mut self, width: u32, height: u32) {
+        let n = width as usize * height as usize;
+        self.width = width;
+        self.height = height;
+        self.depth.resize(n, 0.0);
+        self.instance.resize(n, MISS);
+    }
+}
+
+/// The result of one ray.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hit {
+    /// Ray parameter of the hit; with a direction whose forward component is 1 this is depth.
+    pub t: f32,
+    /// Instance id (object index or a background id).
+    pub instance: u16,
+}
+
+impl World {
+    /// Prepares `scene` for ray casting; `min_ceiling` is the smallest ceiling height above
+    /// the floor.
+    ///
+    /// # Errors
+    /// [`Error::Scene`] when the scene has more objects than 16-bit instance ids allow.
+    pub fn new(scene: &Scene, min_ceiling: f32) -> Result<Self> {
+        if scene.objects.len() >= usize::from(FIRST_BACKGROUND) {
+            return Err(Error::Scene {
+                scene: scene.name.clone(),
+                reason: format!("{} objects exceed 16-bit instance ids", scene.objects.len()),
+            });
+        }
+        let floor = scene.floor_box();
+        let floor_top = floor.max().y;
+        let (mut lo, mut hi) = (floor.min(), floor.max());
+        let step = scene.grid.step();
+        for p in scene.grid.points() {
+            let (x, z) = (p.x as f32 * step, p.z as f32 * step);
+            lo.x = lo.x.min(x - 0.3);
+            lo.z = lo.z.min(z - 0.3);
+            hi.x = hi.x.max(x + 0.3);
+            hi.z = hi.z.max(z + 0.3);
+        }
+        let mut top = floor_top + min_ceiling;
+        let mut prims = Vec::with_capacity(scene.objects.len());
+        let mut prim_of = vec![u32::MAX; scene.objects.len()];
+        for (i, o) in scene.objects.iter().enumerate() {
+            if i == scene.floor {
+                continue;
+            }
+            let b = o.best_box();
+            let bb = b.aabb();
+            lo.x = lo.x.min(bb.min().x);
+            lo.z = lo.z.min(bb.min().z);
+            hi.x = hi.x.max(bb.max().x);
+            hi.z = hi.z.max(bb.max().z);
+            top = top.max(bb.max().y + 0.01);
+            let m = b.rotation.matrix();
+            let axes = [
+                m.column(0).into_owned(),
+                m.column(1).into_owned(),
+                m.column(2).into_owned(),
+            ];
+            let axis_aligned = (m - nalgebra::Matrix3::identity()).abs().max() < 1e-6;
+            prim_of[i] = prims.len() as u32;
+            prims.push(Prim {
+                center: b.center.coords,
+                axes,
+                half: b.half_extents,
+                axis_aligned,
+                radius: b.half_extents.norm(),
+                object: i as u16,
+                children: (0, 0),
+            });
+        }
+        let mut children = Vec::new();
+        for pi in 0..prims.len() {
+            let a = &scene.objects[usize::from(prims[pi].object)];
+            if !a.receptacle || CLOSED_TYPES.contains(&a.object_type) {
+                continue;
+            }
+            let start = children.len() as u32;
+            let ai = usize::from(prims[pi].object);
+            let abox = a.best_box();
+            let avol = volume(a);
+            for (qi, q) in prims.iter().enumerate() {
+                if qi == pi {
+                    continue;
+                }
+                let b = &scene.objects[usize::from(q.object)];
+                let inside = b.parents.contains(&ai) || abox.contains(&b.best_box().center, 0.01);
+                if inside && volume(b) < avol {
+                    children.push(qi as u32);
+                }
+            }
+            prims[pi].children = (start, children.len() as u32);
+        }
+        Ok(World {
+            prims,
+            children,
+            prim_of,
+            room_min: Vector3::new(lo.x, floor_top, lo.z),
+            room_max: Vector3::new(hi.x, top, hi.z),
+            floor_object: scene.floor,
+            object_count: scene.objects.len(),
+        })
+    }
+
+    /// The room shell as `(min, max)` corners.
+    pub fn room(&self) -> (Point3<f32>, Point3<f32>) {
+        (Point3::from(self.room_min), Point3::from(self.room_max))
+    }
+
+    /// Index of the floor object in the scene.
+    pub fn floor_object(&self) -> usize {
+        self.floor_object
+    }
+
+    /// Number of objects of the scene (the floor included).
+    pub fn object_count(&self) -> usize {
+        self.object_count
+    }
+
+    /// Whether object `object` has a box in the world (every object but the floor).
+    pub fn renders(&self, object: usize) -> bool {
+        self.prim_of.get(object).is_some_and(|p| *p != u32::MAX)
+    }
+
+    /// Casts one ray from `origin` along `dir` (any length) against everything, by brute force.
+    /// `t` of the result is in units of `dir`.
+    pub fn cast(&self, origin: &Point3<f32>, dir: &Vector3<f32>) -> Hit {
+        let (mut t, mut inst) = self.shell(origin, dir);
+        let inv = dir.map(|c| 1.0 / c);
+        let mut best = None;
+        for (pi, p) in self.prims.iter().enumerate() {
+            let o = local_origin(p, origin);
+            if let Some((t0, _)) = slab(p, &o, dir, &inv)
+                && t0 < t
+            {
+                t = t0;
+                best = Some(pi);
+            }
+        }
+        if let Some(pi) = best {
+            let (t1, i1) = self.descend(pi, origin, dir, &inv, t);
+            t = t1;
+            inst = i1;
+        }
+        Hit { t, instance: inst }
+    }
+
+    /// The ray's exit from the room shell.
+    #[inline]
+    fn shell(&self, o: &Point3<f32>, d: &Vector3<f32>) -> (f32, u16) {
+        let mut t = f32::INFINITY;
+        let mut id = MISS;
+        for a in 0..3 {
+            let da = d[a];
+            if da > 0.0 {
+                let ta = (self.room_max[a] - o[a]) / da;
+                if ta < t {
+                    t = ta;
+                    id = if a == 1 { CEILING } else { WALL };
+                }
+            } else if da < 0.0 {
+                let ta = (self.room_min[a] - o[a]) / da;
+                if ta < t {
+                    t = ta;
+                    id = if a == 1 { FLOOR } else { WALL };
+                }
+            }
+        }
+        if !(t > 0.0 && t.is_finite()) {
+            return (0.0, MISS);
+        }
+        (t, id)
+    }
+
+    /// From a hit of prim `pi` at `t`, prefers the nearest contained box hit before the ray
+    /// leaves the receptacle's box.
+    fn descend(
+        &self,
+        mut pi: usize,
+        origin: &Point3<f32>,
+        dir: &Vector3<f32>,
+        inv: &Vector3<f32>,
+        mut t: f32,
+    ) -> (f32, u16) {
+        for _ in 0..4 {
+            let p = &self.prims[pi];
+            let (s, e) = p.children;
+            if s == e {
+                break;
+            }
+            let o = local_origin(p, origin);
+            let Some((_, exit)) = slab(p, &o, dir, inv) else {
+                break;
+            };
+            let mut found = None;
+            let mut tc = exit;
+            for &ci in &self.children[s as usize..e as usize] {
+                let c = &self.prims[ci as usize];
+                let oc = local_origin(c, origin);
+                if let Some((t0, _)) = slab(c, &oc, dir, inv)
+                    && t0 < tc
+                {
+                    tc = t0;
+                    found = Some(ci as usize);
+                }
+            }
+            match found {
+                Some(ci) => {
+                    pi = ci;
+                    t = tc;
+                }
+                None => break,
+            }
+        }
+        (t, self.prims[pi].object)
+    }
+
+    /// Renders the view of `camera` into `frame` (resized to the camera's frame).
+    pub fn render(&self, camera: &Camera, frame: &mut Frame) {
+        frame.resize(camera.width, camera.height);
+        self.collect(camera, &mut frame.cands);
+        let Frame {
+            width,
+            depth,
+            instance,
+            cands,
+            tile,
+            height,
+        } = frame;
+        let (w, h) = (*width, *height);
+        let mut ty = 0;
+        while ty < h {
+            let mut tx = 0;
+            while tx < w {
+                let x1 = (tx + TILE).min(w);
+                let y1 = (ty + TILE).min(h);
+                self.render_tile(camera, cands, tile, (tx, ty, x1, y1), w, depth, instance);
+                tx += TILE;
+            }
+            ty += TILE;
+        }
+    }
+
+    /// Culls and sorts the boxes for one camera.
+    fn collect(&self, cam: &Camera, out: &mut Vec<Cand>) {
+        out.clear();
+        let t = cam.tan_half;
+        let planes = [
+            (cam.right - cam.forward * t).normalize(),
+            (-cam.right - cam.forward * t).normalize(),
+            (cam.up - cam.forward * t).normalize(),
+            (-cam.up - cam.forward * t).normalize(),
+        ];
+        let eye = cam.eye.coords;
+        for (pi, p) in self.prims.iter().enumerate() {
+            let rel = p.center - eye;
+            let zc = rel.dot(&cam.forward);
+            let extent: f32 = (0..3)
+                .map(|a| p.half[a] * p.axes[a].dot(&cam.forward).abs())
+                .sum();
+            if zc + extent <= 0.0 {
+                continue;
+            }
+            if planes.iter().any(|n| rel.dot(n) > p.radius) {
+                continue;
+            }
+            let origin = local_origin(p, &cam.eye);
+            // Skip boxes containing the eye.
+            if origin.x.abs() <= p.half.x
+                && origin.y.abs() <= p.half.y
+                && origin.z.abs() <= p.half.z
+            {
+                continue;
+            }
+            out.push(Cand {
+                prim: pi as u32,
+                zmin: zc - extent,
+                origin,
+                rel,
+                radius: p.radius,
+            });
+        }
+        out.sort_by(|a, b| a.zmin.total_cmp(&b.zmin));
+    }
+
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "an inner loop; a struct would only rename them"
+    )]
+    fn render_tile(
+        &self,
+        cam: &Camera,
+        cands: &[Cand],
+        list: &mut Vec<u32>,
+        (x0, y0, x1, y1): (u32, u32, u32, u32),
+        w: u32,
+        depth: &mut [f32],
+        instance: &mut [u16],
+    ) {
+        // The tile's sub-frustum, from its outer pixel edges.
+        let u0 = ((2.0 * x0 as f32) / cam.width as f32 - 1.0) * cam.tan_half;
+        let u1 = ((2.0 * x1 as f32) / cam.width as f32 - 1.0) * cam.tan_half;
+        let v0 = (1.0 - (2.0 * y1 as f32) / cam.height as f32) * cam.tan_half;
+        let v1 = (1.0 - (2.0 * y0 as f32) / cam.height as f32) * cam.tan_half;
+        let planes = [
+            (cam.right - cam.forward * u1).normalize(),
+            (cam.forward * u0 - cam.right).normalize(),
+            (cam.up - cam.forward * v1).normalize(),
+            (cam.forward * v0 - cam.up).normalize(),
+        ];
+        list.clear();
+        for (ci, c) in cands.iter().enumerate() {
+            if planes.iter().all(|n| c.rel.dot(n) <= c.radius) {
+                list.push(ci as u32);
+            }
+        }
+        for y in y0..y1 {
+            let v = cam.v_of(y as f32);
+            for x in x0..x1 {
+                let u = cam.u_of(x as f32);
+                let d = cam.dir_uv(u, v);
+                let inv = d.map(|c| 1.0 / c);
+                let (mut t, mut inst) = self.shell(&cam.eye, &d);
+                let mut best = u32::MAX;
+                for &ci in list.iter() {
+                    let c = &cands[ci as usize];
+                    if c.zmin >= t {
+                        break;
+                    }
+                    let p = &self.prims[c.prim as usize];
+                    if let Some((t0, _)) = slab(p, &c.origin, &d, &inv)
+                        && t0 < t
+                    {
+                        t = t0;
+                        best = c.prim;
+                    }
+                }
+                if best != u32::MAX {
+                    (t, inst) = self.descend(best as usize, &cam.eye, &d, &inv, t);
+                }
+                let i = (y * w + x) as usize;
+                depth[i] = t;
+                instance[i] = inst;
+            }
+        }
+    }
+}
+
+fn volume(o: &SceneObject) -> f32 {
+    let h = o.best_box().half_extents;
+    h.x * h.y * h.z
+}
+
+#[inline]
+fn local_origin(p: &Prim, origin: &Point3<f32>) -> Vector3<f32> {
+    let r = origin.coords - p.center;
+    if p.axis_aligned {
+        r
+    } else {
+        Vector3::new(p.axes[0].dot(&r), p.axes[1].dot(&r), p.axes[2].dot(&r))
+    }
+}
+
+/// Entry and exit of a ray with a box, `None` when it misses or the entry is not ahead.
+#[inline]
+fn slab(
+    p: &Prim,
+    o: &Vector3<f32>,
+    d: &Vector3<f32>,
+    inv_world: &Vector3<f32>,
+) -> Option<(f32, f32)> {
+    let inv = if p.axis_aligned {
+        *inv_world
+    } else {
+        Vector3::new(p.axes[0].dot(d), p.axes[1].dot(d), p.axes[2].dot(d)).map(|c| 1.0 / c)
+    };
+    let mut t0 = f32::NEG_INFINITY;
+    let mut t1 = f32::INFINITY;
+    for a in 0..3 {
+        let ta = (-p.half[a] - o[a]) * inv[a];
+        let tb = (p.half[a] - o[a]) * inv[a];
+        let (lo, hi) = if ta < tb { (ta, tb) } else { (tb, ta) };
+        // NaN (a ray in the slab's plane) leaves the bounds unchanged.
+        if lo > t0 {
+            t0 = lo;
+        }
+        if hi < t1 {
+            t1 = hi;
+        }
+    }
+    (t0 <= t1 && t0 > 0.0).then_some((t0, t1))
+}
+
+#[cfg(test)]
+mod tests {
+    use approx::assert_relative_eq;
+
+    use super::*;
+    use crate::testutil::box_scene;
+
+    #[test]
+    fn a_ray_hits_a_box_where_geometry_says() {
+        // A 1 m cube centred 3 m ahead of the origin along +z.
+        let scene = box_scene(&[((0.0, 1.5, 3.0), (1.0, 1.0, 1.0), 0.0)]);
+        let w = World::new(&scene, 2.5).unwrap();
+        let hit = w.cast(&Point3::new(0.0, 1.5, 0.0), &Vector3::z());
+        assert_relative_eq!(hit.t, 2.5, epsilon = 1e-5);
+        assert_eq!(hit.instance, 1);
+        let miss = w.cast(&Point3::new(0.0, 1.5, 0.0), &Vector3::new(0.0, 0.0, -1.0));
+        assert_eq!(miss.instance, WALL);
+    }
+
+    #[test]
+    fn rendered_frames_agree_with_brute_force() {
+        let scene = box_scene(&[
+            ((0.0, 1.0, 3.0), (1.0, 2.0, 1.0), 0.0),
+            ((0.6, 0.5, 2.0), (0.4, 0.4, 0.4), 30.0),
+            ((-1.0, 1.8, 2.5), (0.5, 0.2, 0.8), 0.0),
+        ]);
+        let w = World::new(&scene, 2.5).unwrap();
+        let cam = Camera::look(Point3::new(0.0, 1.5, 0.0), 10.0, 20.0, 90.0, 40, 40);
+        let mut f = Frame::new(1, 1);
+        w.render(&cam, &mut f);
+        for y in 0..40 {
+            for x in 0..40 {
+                let h = w.cast(&cam.eye, &cam.pixel_dir(x, y));
+                assert_eq!(f.instance_at(x, y), h.instance, "pixel {x},{y}");
+                assert_relative_eq!(f.depth_at(x, y), h.t, epsilon = 1e-4);
+            }
+        }
+    }
+}
