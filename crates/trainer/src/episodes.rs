@@ -68,7 +68,9 @@ impl StartPose {
         let snap = |v: f32, what: &str| -> Result<i32> {
             let g = (v / STEP).round();
             if !v.is_finite() || (g * STEP - v).abs() > 0.01 {
-                return Err(Error::Episodes(format!("start {what} = {v} is not on the {STEP} m grid")));
+                return Err(Error::Episodes(format!(
+                    "start {what} = {v} is not on the {STEP} m grid"
+                )));
             }
             Ok(g as i32)
         };
@@ -126,9 +128,7 @@ impl EpisodeSet {
             path: path.to_owned(),
             source,
         })?;
-        let bad = |e: serde_json::Error| {
-            Error::Episodes(format!("{}: {e}", path.display()))
-        };
+        let bad = |e: serde_json::Error| Error::Episodes(format!("{}: {e}", path.display()));
         let value: serde_json::Value = serde_json::from_str(&text).map_err(bad)?;
         let set = if value.is_array() {
             EpisodeSet {
@@ -153,9 +153,9 @@ impl EpisodeSet {
             set
         };
         for (i, e) in set.episodes.iter().enumerate() {
-            e.start
-                .state()
-                .map_err(|err| Error::Episodes(format!("{}: episode {i}: {err}", path.display())))?;
+            e.start.state().map_err(|err| {
+                Error::Episodes(format!("{}: episode {i}: {err}", path.display()))
+            })?;
         }
         Ok(set)
     }
@@ -225,7 +225,8 @@ impl SceneTask {
 
     /// Shortest paths from every state to the goal states of `target`.
     pub fn distances(&self, target: ObjectType) -> Distances {
-        self.graph.distances_to(self.goal_states(target).iter().copied())
+        self.graph
+            .distances_to(self.goal_states(target).iter().copied())
     }
 
     /// Whether some instance of `target` is visible from some state.
@@ -293,7 +294,11 @@ impl TrainSampler {
     }
 
     /// The next episode: `(task index, start state, target)`.
-    pub fn sample(&mut self, tasks: &[SceneTask], targets: &dyn Targets) -> (usize, AgentState, ObjectType) {
+    pub fn sample(
+        &mut self,
+        tasks: &[SceneTask],
+        targets: &dyn Targets,
+    ) -> (usize, AgentState, ObjectType) {
         let room = self.rooms[self.next_room % self.rooms.len()];
         self.next_room += 1;
         let scenes = &self.by_room[&room];
@@ -306,7 +311,10 @@ impl TrainSampler {
             .map(|(_, t)| *t)
             .filter(|t| wanted.contains(t))
             .collect();
-        debug_assert!(!candidates.is_empty(), "scenes without targets were filtered out");
+        debug_assert!(
+            !candidates.is_empty(),
+            "scenes without targets were filtered out"
+        );
         let target = candidates[self.rng.random_range(0..candidates.len())];
         let start = random_start(&task.graph, &mut self.rng);
         (ti, start, target)
@@ -432,7 +440,15 @@ mod tests {
     #[test]
     fn sampler_weights_types_by_instances_and_cycles_rooms() {
         let tasks = vec![
-            task(1, &[(ObjectType::Toaster, 0), (ObjectType::Apple, 3), (ObjectType::Apple, 5), (ObjectType::Apple, 9)]),
+            task(
+                1,
+                &[
+                    (ObjectType::Toaster, 0),
+                    (ObjectType::Apple, 3),
+                    (ObjectType::Apple, 5),
+                    (ObjectType::Apple, 9),
+                ],
+            ),
             task(201, &[(ObjectType::Laptop, 2)]),
         ];
         let mut s = TrainSampler::new(&tasks, &targets, 7).unwrap();
@@ -473,8 +489,17 @@ mod tests {
         ];
         let set = generate(&tasks, &targets, Split::Paper, SplitPart::Test, 10, 10).unwrap();
         assert_eq!(set.episodes.len(), 10);
-        assert!(set.episodes.iter().all(|e| e.scene.number() != 1), "train scenes are not used");
-        assert_eq!(set.episodes.iter().filter(|e| e.scene.number() == 21).count(), 5);
+        assert!(
+            set.episodes.iter().all(|e| e.scene.number() != 1),
+            "train scenes are not used"
+        );
+        assert_eq!(
+            set.episodes
+                .iter()
+                .filter(|e| e.scene.number() == 21)
+                .count(),
+            5
+        );
         for e in &set.episodes {
             let t = tasks.iter().find(|t| t.id == e.scene).unwrap();
             let id = t.graph.id(&e.start.state().unwrap()).unwrap();
@@ -488,7 +513,10 @@ mod tests {
         std::fs::write(&path, serde_json::to_string(&set.episodes).unwrap()).unwrap();
         assert_eq!(EpisodeSet::load(&path).unwrap().episodes, set.episodes);
         // Same seed, same set.
-        assert_eq!(generate(&tasks, &targets, Split::Paper, SplitPart::Test, 10, 10).unwrap(), set);
+        assert_eq!(
+            generate(&tasks, &targets, Split::Paper, SplitPart::Test, 10, 10).unwrap(),
+            set
+        );
     }
 
     #[test]
@@ -499,7 +527,12 @@ mod tests {
         let err = EpisodeSet::load(&path).unwrap_err().to_string();
         assert!(err.contains("episode 0") && err.contains("grid"), "{err}");
         std::fs::write(&path, r#"[{"scene": "FloorPlan1", "start": {"x": 0, "z": 0, "rotation": 0, "horizon": 0}, "target": "Robot"}]"#).unwrap();
-        assert!(EpisodeSet::load(&path).unwrap_err().to_string().contains("Robot"));
+        assert!(
+            EpisodeSet::load(&path)
+                .unwrap_err()
+                .to_string()
+                .contains("Robot")
+        );
         std::fs::write(&path, "{").unwrap();
         assert!(EpisodeSet::load(&path).is_err());
     }

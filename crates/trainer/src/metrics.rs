@@ -58,7 +58,11 @@ impl EpisodeResult {
             PathMetric::Metres => match self.optimal_m {
                 Some(l) => {
                     let p = self.travelled_m.max(l);
-                    if p <= 0.0 { 1.0 } else { f64::from(l) / f64::from(p) }
+                    if p <= 0.0 {
+                        1.0
+                    } else {
+                        f64::from(l) / f64::from(p)
+                    }
                 }
                 None => 0.0,
             },
@@ -185,7 +189,8 @@ pub struct RunStats {
 impl RunStats {
     /// Statistics over the summaries of several runs.
     pub fn of(runs: &[Summary]) -> RunStats {
-        let pick = |f: &dyn Fn(&Summary) -> f64| MeanStd::of(&runs.iter().map(f).collect::<Vec<_>>());
+        let pick =
+            |f: &dyn Fn(&Summary) -> f64| MeanStd::of(&runs.iter().map(f).collect::<Vec<_>>());
         RunStats {
             success: pick(&|s| s.all.success),
             spl: pick(&|s| s.all.spl),
@@ -218,11 +223,23 @@ mod tests {
     #[test]
     fn spl_of_scripted_episodes() {
         // Optimal 4 nodes (3 moves + Done), took 8 actions: 0.5.
-        assert_relative_eq!(ep(true, 8, Some(4), RoomType::Kitchen).spl(PathMetric::Actions), 0.5);
-        assert_relative_eq!(ep(false, 4, Some(4), RoomType::Kitchen).spl(PathMetric::Actions), 0.0);
-        assert_relative_eq!(ep(true, 4, None, RoomType::Kitchen).spl(PathMetric::Actions), 0.0);
+        assert_relative_eq!(
+            ep(true, 8, Some(4), RoomType::Kitchen).spl(PathMetric::Actions),
+            0.5
+        );
+        assert_relative_eq!(
+            ep(false, 4, Some(4), RoomType::Kitchen).spl(PathMetric::Actions),
+            0.0
+        );
+        assert_relative_eq!(
+            ep(true, 4, None, RoomType::Kitchen).spl(PathMetric::Actions),
+            0.0
+        );
         // A length below the optimum cannot happen, but SPL stays in [0, 1].
-        assert_relative_eq!(ep(true, 2, Some(4), RoomType::Kitchen).spl(PathMetric::Actions), 1.0);
+        assert_relative_eq!(
+            ep(true, 2, Some(4), RoomType::Kitchen).spl(PathMetric::Actions),
+            1.0
+        );
         let mut m = ep(true, 5, Some(3), RoomType::Kitchen);
         m.optimal_m = Some(1.0);
         m.travelled_m = 2.5;
@@ -261,8 +278,14 @@ mod tests {
         assert_relative_eq!(m.std, 0.1);
         assert_relative_eq!(MeanStd::of(&[0.5]).std, 0.0);
         let runs = vec![
-            Summary::of(&[ep(true, 4, Some(4), RoomType::Kitchen)], PathMetric::Actions),
-            Summary::of(&[ep(false, 4, Some(4), RoomType::Kitchen)], PathMetric::Actions),
+            Summary::of(
+                &[ep(true, 4, Some(4), RoomType::Kitchen)],
+                PathMetric::Actions,
+            ),
+            Summary::of(
+                &[ep(false, 4, Some(4), RoomType::Kitchen)],
+                PathMetric::Actions,
+            ),
         ];
         let st = RunStats::of(&runs);
         assert_relative_eq!(st.success.mean, 0.5);

@@ -1,0 +1,494 @@
+//! The navigation environment: the world of scene-core, the observations of perception's
+//! prepared scenes, the task (find a target type, success = Done while an instance is visible)
+//! and the reward of reward-shaping.
+//!
+//! Stepping is a table lookup (next state), a slice lookup (observation) and a reward
+//! evaluation; it allocates nothing.
+
+use std::sync::Arc;
+
+use perception::{Observation, PreparedScene};
+use reward_shaping::{
+    AnyMemory, AnyReward, Privileged, Reward, RewardTerms, Sighting, StepContext,
+};
+use scene_core::{
+    Action, AgentState, Distances, ObjectType, RoomType, SceneId, StateId, geodesic_metres,
+};
+
+use crate::episodes::SceneTask;
+use crate::metrics::EpisodeResult;
+use crate::{Error, Result};
+
+/// The scenes an environment can be placed in: prepared observations and task views, aligned
+/// by index.
+#[derive(Debug, Clone)]
+pub struct World {
+    scenes: Vec<Arc<PreparedScene>>,
+    tasks: Vec<SceneTask>,
+}
+
+impl World {
+    /// A world over prepared scenes (iTHOR scenes only: the task needs a room type).
+    ///
+    /// # Errors
+    /// [`Error::Config`] when a prepared scene's name is not an iTHOR FloorPlan, or two scenes
+    /// share a name.
+    pub fn new(scenes: Vec<Arc<PreparedScene>>) -> Result<World> {
+        let mut tasks = Vec::with_capacity(scenes.len());
+        for p in &scenes {
+            let id: SceneId = p.scene_name().parse().map_err(|_| {
+                Error::Config(format!(
+                    "prepared scene `{}` is not an iTHOR FloorPlan",
+                    p.scene_name()
+                ))
+            })?;
+            if tasks.iter().any(|t: &SceneTask| t.id == id) {
+                return Err(Error::Config(format!("scene {id} appears twice")));
+            }
+            let visibility = (0..p.object_count()).map(|i| {
+                let states = p.states_seeing(i).iter().map(|s| StateId(*s)).collect();
+                (i as u32, p.object_type(i), states)
+            });
+            tasks.push(SceneTask::new(id, Arc::new(p.graph().clone()), visibility));
+        }
+        Ok(World { scenes, tasks })
+    }
+
+    /// The task views, by scene index.
+    pub fn tasks(&self) -> &[SceneTask] {
+        &self.tasks
+    }
+
+    /// The prepared scene at `index`.
+    pub fn scene(&self, index: usize) -> &PreparedScene {
+        &self.scenes[index]
+    }
+
+    /// Index of scene `id`.
+    pub fn index_of(&self, id: SceneId) -> Option<usize> {
+        self.tasks.iter().position(|t| t.id == id)
+    }
+
+    /// Number of scenes.
+    pub fn len(&self) -> usize {
+        self.scenes.len()
+    }
+
+    /// Whether the world has no scenes.
+    pub fn is_empty(&self) -> bool {
+        self.scenes.is_empty()
+    }
+}
+
+/// Step limits: training 30 (`--max-episode-length`), evaluation 100, 200 in living rooms
+/// (protocol §1.4). Every action counts, Done and failed moves included.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct StepLimits {
+    /// Training episodes.
+    pub train: u32,
+    /// Evaluation episodes in kitchens, bedrooms and bathrooms.
+    pub eval: u32,
+    /// Evaluation episodes in living rooms.
+    pub eval_living_room: u32,
+}
+
+impl Default for StepLimits {
+    fn default() -> Self {
+        StepLimits {
+            train: 30,
+            eval: 100,
+            eval_living_room: 200,
+        }
+    }
+}
+
+impl StepLimits {
+    /// The evaluation limit for a room type.
+    pub fn eval_for(&self, room: RoomType) -> u32 {
+        if room == RoomType::LivingRoom {
+            self.eval_living_room
+        } else {
+            self.eval
+        }
+    }
+}
+
+/// What one step returned.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepOutcome {
+    /// The reward, by term.
+    pub terms: RewardTerms,
+    /// Whether the episode ended (a Done, or the step limit).
+    pub done: bool,
+    /// Whether it ended with a successful Done.
+    pub success: bool,
+}
+
+/// One navigation episode in progress.
+#[derive(Debug, Clone)]
+pub struct NavEnv {
+    scene: usize,
+    room: RoomType,
+    scene_number: u32,
+    state: StateId,
+    target: ObjectType,
+    steps: u32,
+    max_steps: u32,
+    done: bool,
+    success: bool,
+    distances: Distances,
+    optimal: Option<u32>,
+    /// Geodesic metres to the goal per grid point, when needed.
+    geodesic: Option<Vec<f32>>,
+    optimal_m: Option<f32>,
+    travelled_m: f32,
+    reward_total: f32,
+    terms_total: RewardTerms,
+    memory: AnyMemory,
+    sightings: Vec<Sighting>,
+}
+
+impl NavEnv {
+    /// An environment whose reward memory fits `reward`; call [`NavEnv::reset`] before use.
+    ///
+    /// # Panics
+    /// When the world is empty.
+    pub fn new(world: &World, reward: &AnyReward) -> NavEnv {
+        let g = world.tasks[0].graph.clone();
+        NavEnv {
+            scene: 0,
+            room: world.tasks[0].room(),
+            scene_number: world.tasks[0].id.number(),
+            state: StateId(0),
+            target: ObjectType::Floor,
+            steps: 0,
+            max_steps: 0,
+            done: true,
+            success: false,
+            distances: g.distances_to([]),
+            optimal: None,
+            geodesic: None,
+            optimal_m: None,
+            travelled_m: 0.0,
+            reward_total: 0.0,
+            terms_total: RewardTerms::ZERO,
+            memory: reward.new_memory(),
+            sightings: Vec::with_capacity(64),
+        }
+    }
+
+    /// Starts an episode in scene `scene` (index into the world) at `start`, looking for
+    /// `target`, ending after `max_steps` actions at most.
+    ///
+    /// # Panics
+    /// When `start` is not a state of the scene (validate episode files first with
+    /// [`World::check`]).
+    pub fn reset(
+        &mut self,
+        world: &World,
+        reward: &AnyReward,
+        scene: usize,
+        start: AgentState,
+        target: ObjectType,
+        max_steps: u32,
+    ) {
+        let task = &world.tasks[scene];
+        self.scene = scene;
+        self.room = task.room();
+        self.scene_number = task.id.number();
+        self.state = task
+            .graph
+            .id(&start)
+            .expect("the start state belongs to the scene");
+        self.target = target;
+        self.steps = 0;
+        self.max_steps = max_steps;
+        self.done = false;
+        self.success = false;
+        self.distances = task.distances(target);
+        self.optimal = self.distances.episode_len(self.state);
+        // Geodesic metres to the goal (a Dijkstra over a few hundred points, once per episode):
+        // for SPL in metres and the privileged rewards.
+        self.geodesic = Some({
+            let mut points: Vec<usize> = task
+                .goal_states(target)
+                .iter()
+                .map(|s| task.graph.point_of(*s))
+                .collect();
+            points.sort_unstable();
+            points.dedup();
+            let cfg = world.scenes[scene].config().nav.clone();
+            geodesic_metres(task.graph.grid(), &cfg, &points)
+        });
+        self.optimal_m = self.geodesic.as_ref().and_then(|g| {
+            let d = g[task.graph.point_of(self.state)];
+            d.is_finite().then_some(d)
+        });
+        self.travelled_m = 0.0;
+        self.reward_total = 0.0;
+        self.terms_total = RewardTerms::ZERO;
+        reward.reset(&mut self.memory);
+    }
+
+    /// The current observation.
+    pub fn observation<'w>(&self, world: &'w World) -> Observation<'w> {
+        world.scenes[self.scene].observation(self.state)
+    }
+
+    /// Whether the episode has ended.
+    pub fn is_done(&self) -> bool {
+        self.done
+    }
+
+    /// The current state.
+    pub fn state(&self) -> StateId {
+        self.state
+    }
+
+    /// The episode's target.
+    pub fn target(&self) -> ObjectType {
+        self.target
+    }
+
+    /// Actions taken so far.
+    pub fn steps(&self) -> u32 {
+        self.steps
+    }
+
+    /// Scene index in the world.
+    pub fn scene(&self) -> usize {
+        self.scene
+    }
+
+    /// Applies `action` and pays the reward.
+    ///
+    /// # Panics
+    /// When the episode has already ended.
+    pub fn step(&mut self, world: &World, reward: &AnyReward, action: Action) -> StepOutcome {
+        assert!(!self.done, "step after the end of the episode");
+        let prepared = &world.scenes[self.scene];
+        let graph = prepared.graph();
+        self.steps += 1;
+        let mut moved = 0.0;
+        let success = if action == Action::Done {
+            prepared.type_visible(self.state, self.target)
+        } else {
+            let next = graph.next(self.state, action);
+            if next != self.state && action == Action::MoveAhead {
+                let (a, b) = (graph.state(self.state), graph.state(next));
+                let step = graph.step();
+                moved = (((a.x - b.x).pow(2) + (a.z - b.z).pow(2)) as f32).sqrt() * step;
+            }
+            self.state = next;
+            false
+        };
+        self.travelled_m += moved;
+        let done = action == Action::Done || self.steps >= self.max_steps;
+        let obs = prepared.observation(self.state);
+        let res = prepared.resolution();
+        self.sightings.clear();
+        self.sightings
+            .extend(obs.detections.iter().map(|d| Sighting {
+                object: u32::from(d.object),
+                object_type: d.object_type,
+                visible: d.visible,
+                box_area: d.box_area_fraction(res, res),
+                mean_box_depth: d.box_depth,
+            }));
+        let privileged = self.geodesic.as_ref().map(|g| Privileged {
+            geodesic: g[graph.point_of(self.state)],
+            moved,
+        });
+        let ctx = StepContext {
+            action,
+            success,
+            terminal: done,
+            target: self.target,
+            room: self.room,
+            scene: self.scene_number,
+            sightings: &self.sightings,
+            privileged,
+            state: Some(graph.state(self.state).into()),
+        };
+        let terms = reward.step(&mut self.memory, &ctx);
+        self.reward_total += terms.total();
+        self.terms_total = self.terms_total + terms;
+        self.done = done;
+        self.success = success;
+        StepOutcome {
+            terms,
+            done,
+            success,
+        }
+    }
+
+    /// The sum of the reward terms so far.
+    pub fn terms_total(&self) -> RewardTerms {
+        self.terms_total
+    }
+
+    /// The result of the episode so far (call after it ended).
+    pub fn result(&self, world: &World) -> EpisodeResult {
+        EpisodeResult {
+            scene: world.tasks[self.scene].id.to_string(),
+            room: self.room,
+            target: self.target,
+            success: self.success,
+            length: self.steps,
+            optimal: self.optimal,
+            travelled_m: self.travelled_m,
+            optimal_m: self.optimal_m,
+            reward: self.reward_total,
+        }
+    }
+}
+
+impl World {
+    /// Checks that every episode's scene is in the world and its start is a state of it.
+    ///
+    /// # Errors
+    /// [`Error::Episodes`] naming the first bad episode.
+    pub fn check(&self, episodes: &[crate::episodes::Episode]) -> Result<()> {
+        for (i, e) in episodes.iter().enumerate() {
+            let Some(s) = self.index_of(e.scene) else {
+                return Err(Error::Episodes(format!(
+                    "episode {i}: scene {} is not loaded",
+                    e.scene
+                )));
+            };
+            let start = e.start.state()?;
+            if self.tasks[s].graph.id(&start).is_none() {
+                return Err(Error::Episodes(format!(
+                    "episode {i}: start ({}, {}, {}°, {}°) is not a state of {}",
+                    e.start.x, e.start.z, e.start.rotation, e.start.horizon, e.scene
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::OnceLock;
+
+    use perception::PerceptionConfig;
+    use perception::vocab::Vocabulary;
+    use reward_shaping::{RelationPrior, RewardConfig};
+    use scene_core::{DataDir, Rotation};
+
+    use super::*;
+    use crate::metrics::PathMetric;
+
+    /// FloorPlan1 prepared at 32 px, once per test binary.
+    fn world() -> &'static World {
+        static W: OnceLock<World> = OnceLock::new();
+        W.get_or_init(|| {
+            let data = DataDir::discover(None).unwrap();
+            let scene = data.load_scene("FloorPlan1".parse().unwrap()).unwrap();
+            let vocab = Vocabulary::load(&data).unwrap();
+            let cfg = PerceptionConfig::with_resolution(32);
+            let p = PreparedScene::build(&scene, &vocab, &cfg).unwrap();
+            World::new(vec![Arc::new(p)]).unwrap()
+        })
+    }
+
+    fn binary() -> AnyReward {
+        RewardConfig::default()
+            .build(&Arc::new(RelationPrior::empty()))
+            .unwrap()
+    }
+
+    #[test]
+    fn following_the_bfs_path_succeeds_with_spl_one() {
+        let w = world();
+        let r = binary();
+        let task = &w.tasks()[0];
+        let target = ObjectType::Toaster;
+        assert!(task.has_target(target));
+        let d = task.distances(target);
+        // The start farthest from the goal among reachable states at horizon 0.
+        let g = &task.graph;
+        let start = (0..g.len())
+            .map(|i| StateId(i as u32))
+            .filter(|s| g.state(*s).horizon == 0)
+            .max_by_key(|s| d.actions(*s).unwrap_or(0))
+            .unwrap();
+        let mut env = NavEnv::new(w, &r);
+        env.reset(w, &r, 0, g.state(start), target, 200);
+        let optimal = d.episode_len(start).unwrap();
+        while d.actions(env.state()).unwrap() > 0 {
+            let here = d.actions(env.state()).unwrap();
+            let a = Action::ALL[..5]
+                .iter()
+                .copied()
+                .find(|a| d.actions(g.next(env.state(), *a)) == Some(here - 1))
+                .unwrap();
+            let out = env.step(w, &r, a);
+            assert!(!out.done);
+            approx::assert_relative_eq!(out.terms.total(), -0.01);
+        }
+        let out = env.step(w, &r, Action::Done);
+        assert!(out.done && out.success);
+        approx::assert_relative_eq!(out.terms.total(), 5.0);
+        let res = env.result(w);
+        assert_eq!(res.length, optimal);
+        approx::assert_relative_eq!(res.spl(PathMetric::Actions), 1.0);
+        assert!(res.optimal_m.is_some());
+        assert!(res.travelled_m >= res.optimal_m.unwrap() - 1e-4);
+    }
+
+    #[test]
+    fn a_wrong_done_fails_and_the_cap_ends_episodes() {
+        let w = world();
+        let r = binary();
+        let task = &w.tasks()[0];
+        let target = ObjectType::Toaster;
+        let g = &task.graph;
+        let away = (0..g.len())
+            .map(|i| StateId(i as u32))
+            .find(|s| !w.scene(0).type_visible(*s, target))
+            .unwrap();
+        let mut env = NavEnv::new(w, &r);
+        env.reset(w, &r, 0, g.state(away), target, 100);
+        let out = env.step(w, &r, Action::Done);
+        assert!(out.done && !out.success);
+        approx::assert_relative_eq!(out.terms.total(), -0.01);
+        // Three turns with a cap of 3.
+        env.reset(w, &r, 0, g.state(away), target, 3);
+        assert!(!env.step(w, &r, Action::RotateLeft).done);
+        assert!(!env.step(w, &r, Action::RotateLeft).done);
+        let last = env.step(w, &r, Action::RotateLeft);
+        assert!(last.done && !last.success);
+        assert_eq!(env.result(w).length, 3);
+        let _ = Rotation::COUNT;
+    }
+
+    #[test]
+    fn episodes_are_checked_against_the_world() {
+        let w = world();
+        let good = crate::episodes::Episode {
+            scene: "FloorPlan1".parse().unwrap(),
+            start: crate::episodes::StartPose::of(&w.tasks()[0].graph.state(StateId(0))),
+            target: ObjectType::Apple,
+        };
+        assert!(w.check(std::slice::from_ref(&good)).is_ok());
+        let mut far = good.clone();
+        far.start.x += 100.0;
+        assert!(
+            w.check(&[far])
+                .unwrap_err()
+                .to_string()
+                .contains("not a state")
+        );
+        let mut other = good;
+        other.scene = "FloorPlan2".parse().unwrap();
+        assert!(
+            w.check(&[other])
+                .unwrap_err()
+                .to_string()
+                .contains("not loaded")
+        );
+    }
+}
