@@ -173,3 +173,58 @@ fn a_broken_copy_of_real_data_gives_typed_errors() {
         "{err}"
     );
 }
+
+#[test]
+fn every_real_scene_round_trips_through_its_ai2thor_export() {
+    // Export each real scene's objects back to an AI2-THOR `metadata["objects"]` list and
+    // load that again (with the asset database, as the loader reads the real files).
+    let d = data();
+    let assets = d.assets().unwrap();
+    for s in all_scenes() {
+        let text = serde_json::to_string(&scene_core::objects_to_json(&s.objects)).unwrap();
+        let path = std::path::PathBuf::from(format!("{}-export.json", s.name));
+        let back = scene_core::parse_objects(&text, &path, assets).unwrap();
+        assert_eq!(back.len(), s.objects.len(), "{}", s.name);
+        for (a, b) in s.objects.iter().zip(&back) {
+            let what = format!("{}: {}", s.name, a.id);
+            assert_eq!(
+                (&a.id, a.object_type, &a.asset_id, &a.parents),
+                (&b.id, b.object_type, &b.asset_id, &b.parents),
+                "{what}"
+            );
+            assert_eq!(
+                (a.receptacle, a.pickupable, a.sim_visible),
+                (b.receptacle, b.pickupable, b.sim_visible),
+                "{what}"
+            );
+            assert!((a.aabb.center - b.aabb.center).norm() < 1e-5, "{what}");
+            assert!((a.aabb.size - b.aabb.size).norm() < 1e-5, "{what}");
+            assert!((a.position - b.position).norm() < 1e-5, "{what}");
+            match (&a.obb, &b.obb) {
+                (None, None) => {}
+                (Some(x), Some(y)) => {
+                    assert_eq!(x.source, y.source, "{what}");
+                    for c in x.obb.corners() {
+                        assert!(y.obb.contains(&c, 1e-3), "{what}");
+                    }
+                }
+                (x, y) => panic!("{what}: oriented box {x:?} became {y:?}"),
+            }
+        }
+    }
+}
+
+#[test]
+fn scenes_and_state_graphs_round_trip_through_serde() {
+    // `Scene`, `Grid` and `StateGraph` are what a user saves; loading them back checks the
+    // grid's and the graph's invariants.
+    for s in [&all_scenes()[0], &all_scenes()[119]] {
+        let json = serde_json::to_string(s).unwrap();
+        let back: scene_core::Scene = serde_json::from_str(&json).unwrap();
+        assert_eq!(&back, s);
+        let g = s.state_graph(&NavConfig::default()).unwrap();
+        let back: scene_core::StateGraph =
+            serde_json::from_str(&serde_json::to_string(&g).unwrap()).unwrap();
+        assert_eq!(back, g);
+    }
+}

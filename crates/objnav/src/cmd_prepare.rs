@@ -67,6 +67,7 @@ pub(crate) fn run(args: Args, data: &DataDir) -> anyhow::Result<()> {
         .context("progress bar template")?,
     );
     let (mut loaded, mut built) = (0, 0);
+    let mut rebuilt = Vec::new();
     for scene in &scenes {
         bar.set_message(scene.name.clone());
         let (prepared, provenance) =
@@ -77,14 +78,23 @@ pub(crate) fn run(args: Args, data: &DataDir) -> anyhow::Result<()> {
             Provenance::BuiltMissing => built += 1,
             Provenance::Rebuilt(why) => {
                 built += 1;
+                // Shown above the bar on a terminal; repeated after it for logs, where the
+                // bar's own lines are hidden.
                 bar.println(format!("{}: rebuilt ({why})", scene.name));
+                rebuilt.push(format!("{}: rebuilt ({why})", scene.name));
             }
         }
         drop(prepared);
     }
     bar.finish_and_clear();
+    let mut out = std::io::stdout().lock();
+    if bar.is_hidden() {
+        for line in &rebuilt {
+            writeln!(out, "{line}")?;
+        }
+    }
     writeln!(
-        std::io::stdout(),
+        out,
         "{} scenes in {}: {built} built, {loaded} up to date ({states} states at {} px)",
         scenes.len(),
         args.out.display(),

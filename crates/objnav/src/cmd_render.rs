@@ -35,10 +35,25 @@ pub(crate) struct Args {
 fn parse_pose(s: &str) -> Result<[f32; 4], String> {
     let v: Vec<f32> = s
         .split(',')
-        .map(|p| p.trim().parse::<f32>().map_err(|e| format!("`{p}`: {e}")))
+        .map(|p| {
+            p.trim()
+                .parse::<f32>()
+                .map_err(|e| format!("`{p}`: {e}"))
+                .and_then(|x| {
+                    if x.is_finite() {
+                        Ok(x)
+                    } else {
+                        Err(format!("`{p}` is not a finite number"))
+                    }
+                })
+        })
         .collect::<Result<_, _>>()?;
-    <[f32; 4]>::try_from(v)
-        .map_err(|v| format!("expected x,z,rotation,horizon, got {} numbers", v.len()))
+    let pose = <[f32; 4]>::try_from(v)
+        .map_err(|v| format!("expected x,z,rotation,horizon, got {} numbers", v.len()))?;
+    if !(-90.0..=90.0).contains(&pose[3]) {
+        return Err(format!("horizon {} is outside [-90, 90] degrees", pose[3]));
+    }
+    Ok(pose)
 }
 
 /// Runs `objnav render`.
@@ -56,12 +71,24 @@ pub(crate) fn run(args: Args, data: &DataDir) -> anyhow::Result<()> {
         fov_deg: args.fov,
         ..PerceptionConfig::default()
     };
+    cfg.validate().context("invalid rendering settings")?;
     let sensor = Sensor::new(&scene, &vocab, &cfg).context("preparing the scene for rendering")?;
     let [x, z, rotation, horizon] = args.pose.unwrap_or_else(|| {
         let p = scene.grid.points()[0];
         let step = scene.grid.step();
         [p.x as f32 * step, p.z as f32 * step, 0.0, 0.0]
     });
+    if !scene.floor_box().contains_xz(x, z, 0.0) {
+        let (lo, hi) = (scene.floor_box().min(), scene.floor_box().max());
+        anyhow::bail!(
+            "pose ({x}, {z}) is outside the floor of {} (x {:.2}..{:.2}, z {:.2}..{:.2})",
+            scene.name,
+            lo.x,
+            hi.x,
+            lo.z,
+            hi.z
+        );
+    }
     let pose = Pose {
         position: nalgebra::Point3::new(x, cfg.nav.agent_y, z),
         yaw_deg: rotation,
@@ -105,4 +132,18 @@ pub(crate) fn run(args: Args, data: &DataDir) -> anyhow::Result<()> {
         )?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_pose;
+
+    #[test]
+    fn poses_must_be_four_finite_numbers_with_a_sane_horizon() {
+        assert_eq!(parse_pose("1,-2,90,30").unwrap(), [1.0, -2.0, 90.0, 30.0]);
+        assert!(parse_pose("nan,0,0,0").is_err());
+        assert!(parse_pose("0,inf,0,0").is_err());
+        assert!(parse_pose("0,0,0,200").is_err());
+        assert!(parse_pose("0,0,0").is_err());
+    }
 }

@@ -31,8 +31,10 @@ pub struct PerceptionConfig {
     /// Field of view in degrees, vertical and horizontal alike (the frame is square; AI2-THOR's
     /// default is 90°).
     pub fov_deg: f32,
-    /// AI2-THOR's `visibilityDistance`: an object is visible when a surface point seen in the
-    /// frame lies within this horizontal distance (metres) of the agent's vertical axis.
+    /// AI2-THOR's `visibilityDistance` (metres): an object in frame is visible when it comes
+    /// within this horizontal distance of the agent's vertical axis, measured to its box
+    /// (the default [`VisibilityRule::ObjectExtent`]) or to a surface point of it seen in the
+    /// frame ([`VisibilityRule::SeenPoint`]).
     pub visibility_distance: f32,
     /// Which distance the visibility rule compares with `visibility_distance`.
     pub visibility_rule: VisibilityRule,
@@ -104,6 +106,9 @@ impl PerceptionConfig {
     }
 
     /// A stable 64-bit fingerprint of the settings (FNV-1a of their JSON form).
+    ///
+    /// # Panics
+    /// Never: the settings are plain numbers and enums, which always serialise.
     pub fn fingerprint(&self) -> u64 {
         let json = serde_json::to_string(self).expect("the config serialises");
         let mut h = crate::hash::Fnv::new();

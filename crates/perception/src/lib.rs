@@ -85,7 +85,9 @@ pub use camera::Camera;
 pub use config::{PerceptionConfig, VisibilityRule};
 pub use error::{Error, Result};
 pub use observation::{CELLS, CONTEXT_COLS, Detection, GRID, Observation, feature_channels};
-pub use prepared::{FORMAT_VERSION, Fingerprints, PreparedScene, Provenance, scene_fingerprint};
+pub use prepared::{
+    FORMAT_VERSION, Fingerprints, MAX_NODES, PreparedScene, Provenance, scene_fingerprint,
+};
 pub use render::{CEILING, FIRST_BACKGROUND, FLOOR, Frame, Hit, MISS, WALL, World, is_object};
 pub use sensor::{ObservationBuf, Scratch, Sensor};
 #[cfg(test)]

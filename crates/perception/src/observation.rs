@@ -180,6 +180,9 @@ impl Observation<'_> {
     }
 
     /// The fraction of cell `(row, col)` showing node `channel` (or "other" for `N`).
+    ///
+    /// # Panics
+    /// When `channel > N` or `row`, `col` are not below [`GRID`].
     pub fn fraction(&self, channel: usize, row: usize, col: usize) -> f32 {
         f32::from(self.semantic[(channel * GRID + row) * GRID + col]) / 255.0
     }

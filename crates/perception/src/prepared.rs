@@ -16,7 +16,8 @@
 //! config_fp    u64      PerceptionConfig::fingerprint
 //! vocab_fp     u64      Vocabulary::fingerprint
 //! payload_len  u64
-//! payload_crc  u32      crc32 (IEEE) of the payload
+//! crc          u32      crc32 (IEEE) of the header from `version` to `payload_len`, then of
+//!                       the payload (so damaged fingerprints read as corruption, not as stale)
 //! payload:
 //!   scene name           u32 length + UTF-8
 //!   config               u32 length + JSON (PerceptionConfig)
@@ -52,8 +53,12 @@ use crate::sensor::{ObservationBuf, Scratch, Sensor};
 use crate::vocab::Vocabulary;
 use crate::{Error, PerceptionConfig, Result};
 
-/// Version of the prepared-scene file format.
-pub const FORMAT_VERSION: u32 = 1;
+/// Version of the prepared-scene file format (2: the checksum also covers the header).
+pub const FORMAT_VERSION: u32 = 2;
+
+/// The most vocabulary nodes a prepared scene can hold: the file indexes the `[N+1][7][7]`
+/// semantic map with 16 bits.
+pub const MAX_NODES: usize = (u16::MAX as usize + 1) / CELLS - 1;
 
 const MAGIC: &[u8; 8] = b"OBJNAVPS";
 const HEADER_LEN: usize = 8 + 4 + 8 + 8 + 8 + 8 + 4;
@@ -102,6 +107,9 @@ impl Fingerprints {
 }
 
 /// FNV-1a of the scene's JSON form: changes when any object, box or grid point changes.
+///
+/// # Panics
+/// Never: a scene is plain data, which always serialises (serde_json writes NaN as `null`).
 pub fn scene_fingerprint(scene: &Scene) -> u64 {
     let json = serde_json::to_vec(scene).expect("a scene serialises");
     let mut h = Fnv::new();
@@ -124,7 +132,8 @@ impl PreparedScene {
     /// Observes every state of `scene` (in parallel with rayon).
     ///
     /// # Errors
-    /// As [`Sensor::new`], and [`Error::SceneCore`] when the state graph cannot be built.
+    /// As [`Sensor::new`], [`Error::SceneCore`] when the state graph cannot be built, and
+    /// [`Error::Config`] for a vocabulary of more than [`MAX_NODES`] nodes.
     pub fn build(scene: &Scene, vocab: &Vocabulary, cfg: &PerceptionConfig) -> Result<Self> {
         Self::build_with_progress(scene, vocab, cfg, None)
     }
@@ -139,6 +148,13 @@ impl PreparedScene {
         cfg: &PerceptionConfig,
         progress: Option<&ProgressBar>,
     ) -> Result<Self> {
+        if vocab.len() > MAX_NODES {
+            return Err(Error::Config(format!(
+                "a vocabulary of {} nodes is too large for prepared scenes (at most {MAX_NODES}: \
+                 the file indexes the [N+1][7][7] map with 16 bits)",
+                vocab.len()
+            )));
+        }
         let sensor = Sensor::new(scene, vocab, cfg)?;
         let graph = scene.state_graph(&cfg.nav)?;
         let n = graph.len();
@@ -276,6 +292,10 @@ impl PreparedScene {
     }
 
     /// The serialised file.
+    ///
+    /// # Panics
+    /// Never: the settings always serialise, and [`PreparedScene::build`] refuses
+    /// vocabularies too large for the format's 16-bit counts.
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut p = Writer::default();
         p.str(&self.scene);
@@ -343,7 +363,8 @@ impl PreparedScene {
         out.extend_from_slice(&self.fingerprints.config.to_le_bytes());
         out.extend_from_slice(&self.fingerprints.vocab.to_le_bytes());
         out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-        out.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
+        let crc = checksum(&out[MAGIC.len()..], &payload);
+        out.extend_from_slice(&crc.to_le_bytes());
         out.extend_from_slice(&payload);
         out
     }
@@ -380,7 +401,7 @@ impl PreparedScene {
                 payload.len()
             ));
         }
-        if crc32fast::hash(payload) != crc {
+        if checksum(&bytes[MAGIC.len()..HEADER_LEN - 4], payload) != crc {
             return Err("checksum mismatch (corrupted file)".into());
         }
         let mut r = Reader(payload);
@@ -547,16 +568,25 @@ impl PreparedScene {
     }
 
     /// Type of object `i`.
+    ///
+    /// # Panics
+    /// When `i >= self.object_count()`.
     pub fn object_type(&self, i: usize) -> ObjectType {
         self.object_types[i]
     }
 
     /// AI2-THOR id of object `i`.
+    ///
+    /// # Panics
+    /// When `i >= self.object_count()`.
     pub fn object_id(&self, i: usize) -> &str {
         &self.object_ids[i]
     }
 
     /// The states (raw [`StateId`] values, ascending) from which object `i` is visible.
+    ///
+    /// # Panics
+    /// When `i >= self.object_count()`.
     pub fn states_seeing(&self, i: usize) -> &[u32] {
         &self.obj_states[self.obj_start[i] as usize..self.obj_start[i + 1] as usize]
     }
@@ -580,6 +610,9 @@ impl PreparedScene {
     }
 
     /// Whether any instance of `t` is visible in state `id`.
+    ///
+    /// # Panics
+    /// When `id` is not a state of this scene.
     #[inline]
     pub fn type_visible(&self, id: StateId, t: ObjectType) -> bool {
         self.observation(id)
@@ -691,6 +724,15 @@ impl Builder {
             fingerprints,
         }
     }
+}
+
+/// The file's checksum: crc32 of the header fields after the magic (without the checksum
+/// itself), then of the payload.
+fn checksum(header: &[u8], payload: &[u8]) -> u32 {
+    let mut h = crc32fast::Hasher::new();
+    h.update(header);
+    h.update(payload);
+    h.finalize()
 }
 
 #[derive(Default)]

@@ -156,11 +156,17 @@ impl Frame {
     }
 
     /// Depth at `(x, y)`.
+    ///
+    /// # Panics
+    /// When `(x, y)` is outside the frame.
     pub fn depth_at(&self, x: u32, y: u32) -> f32 {
         self.depth[(y * self.width + x) as usize]
     }
 
     /// Instance at `(x, y)`.
+    ///
+    /// # Panics
+    /// When `(x, y)` is outside the frame.
     pub fn instance_at(&self, x: u32, y: u32) -> u16 {
         self.instance[(y * self.width + x) as usize]
     }

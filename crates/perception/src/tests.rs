@@ -68,34 +68,153 @@ proptest! {
         prop_assert!(!obb.contains(&before, 0.0));
     }
 
-    /// Every pixel of an object lies inside its box, the box is tight, and the pixel count and
-    /// the mean depth over its pixels match the frame.
+    /// Every pixel of an object lies inside its box, the box is tight on all four sides, and
+    /// the pixel count, the mean depth over its pixels, the mean depth over the whole box
+    /// region and the camera distance match the frame and the geometry.
     #[test]
     fn boxes_contain_all_of_an_objects_pixels(boxes in prop::collection::vec(arb_box(), 1..6),
                                               yaw in 0.0f32..360.0, h in -30.0f32..60.0) {
         let scene = box_scene(&boxes);
-        let (o, f) = observe(&scene, &small(48), &pose(0.0, 0.0, yaw, h));
+        let p = pose(0.0, 0.0, yaw, h);
+        let (o, f) = observe(&scene, &small(48), &p);
+        // Every object pixel in the frame belongs to a detection.
+        let mut in_frame = std::collections::BTreeSet::new();
+        for y in 0..48u32 {
+            for x in 0..48u32 {
+                let id = f.instance_at(x, y);
+                if is_object(id) {
+                    in_frame.insert(id);
+                } else if id == FLOOR {
+                    in_frame.insert(scene.floor as u16);
+                }
+            }
+        }
+        let detected: std::collections::BTreeSet<u16> = o.detections.iter().map(|d| d.object).collect();
+        prop_assert_eq!(detected, in_frame);
         for d in &o.detections {
             let (mut n, mut sum) = (0u32, 0.0f32);
             let [x1, y1, x2, y2] = d.bbox;
-            let (mut tx, mut ty) = (false, false);
+            let (mut tx, mut ty, mut tx2, mut ty2) = (false, false, false, false);
+            let (mut box_sum, mut box_n) = (0.0f64, 0u32);
             for y in 0..48u32 {
                 for x in 0..48u32 {
+                    let inside = x >= u32::from(x1) && x < u32::from(x2) && y >= u32::from(y1) && y < u32::from(y2);
+                    if inside {
+                        box_sum += f64::from(f.depth_at(x, y));
+                        box_n += 1;
+                    }
                     let id = f.instance_at(x, y);
                     let mine = id == d.object || (id == FLOOR && usize::from(d.object) == scene.floor);
                     if mine {
-                        prop_assert!(x >= u32::from(x1) && x < u32::from(x2) && y >= u32::from(y1) && y < u32::from(y2));
+                        prop_assert!(inside);
                         n += 1;
                         sum += f.depth_at(x, y);
                         tx |= x == u32::from(x1);
                         ty |= y == u32::from(y1);
+                        tx2 |= x + 1 == u32::from(x2);
+                        ty2 |= y + 1 == u32::from(y2);
                     }
                 }
             }
-            prop_assert!(tx && ty, "the box is tight");
+            prop_assert!(tx && ty && tx2 && ty2, "the box is tight");
             prop_assert_eq!(n, d.pixels);
+            prop_assert_eq!(box_n, d.box_area());
             prop_assert!((sum / n as f32 - d.object_depth).abs() < 1e-3);
+            prop_assert!(((box_sum / f64::from(box_n)) as f32 - d.box_depth).abs() < 1e-3);
             prop_assert!(d.box_area() >= d.pixels);
+            let centre = scene.objects[usize::from(d.object)].best_box().center;
+            prop_assert!(((centre - p.eye()).norm() - d.distance).abs() < 1e-4);
+        }
+    }
+
+    /// A ray along the normal of any face of a (turned) box, started `gap` metres outside it,
+    /// hits that face at exactly `t = gap`; the opposite ray misses the box.
+    #[test]
+    fn a_ray_along_a_face_normal_hits_at_the_analytic_distance(
+        b in arb_box(), axis in 0usize..3, sign in prop_oneof![Just(-1.0f32), Just(1.0f32)],
+        u in -0.9f32..0.9, v in -0.9f32..0.9, gap in 0.05f32..2.0,
+    ) {
+        let scene = box_scene(&[b]);
+        let world = World::new(&scene, 2.5).unwrap();
+        let obb = scene.objects[1].best_box();
+        let (a1, a2) = ((axis + 1) % 3, (axis + 2) % 3);
+        let mut local = Vector3::zeros();
+        local[axis] = sign * (obb.half_extents[axis] + gap);
+        local[a1] = u * obb.half_extents[a1];
+        local[a2] = v * obb.half_extents[a2];
+        let origin = obb.center + obb.rotation * local;
+        let mut normal = Vector3::zeros();
+        normal[axis] = sign;
+        let dir = -(obb.rotation * normal);
+        let hit_point = origin + dir * gap;
+        // Keep the ray inside the room, above the floor and below the ceiling.
+        prop_assume!(origin.y > 0.02 && origin.y < 2.4 && hit_point.y > 0.02);
+        prop_assume!(origin.x.abs() < 4.8 && origin.z.abs() < 4.8);
+        let hit = world.cast(&origin, &dir);
+        prop_assert_eq!(hit.instance, 1);
+        prop_assert!((hit.t - gap).abs() < 1e-4, "t {} vs gap {}", hit.t, gap);
+        prop_assert!(world.cast(&origin, &(-dir)).instance != 1);
+    }
+
+    /// A flat surface square to the camera's forward axis, at any heading and pitch, shows the
+    /// same depth in every pixel: depth is measured along the forward axis, not along the ray.
+    #[test]
+    fn a_surface_facing_the_camera_has_constant_depth(
+        ex in -2.0f32..2.0, ey in 0.8f32..1.8, ez in -2.0f32..2.0,
+        yaw in 0.0f32..360.0, h in -30.0f32..45.0, dist in 0.5f32..2.5,
+    ) {
+        let eye = Point3::new(ex, ey, ez);
+        let cam = Camera::look(eye, yaw, h, 90.0, 32, 32);
+        // The centre of the surface is above the floor (else the floor hides it).
+        prop_assume!((eye + cam.forward * dist).y > 0.1);
+        let rotation = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(
+            &[cam.right, cam.up, cam.forward],
+        ));
+        let obb = scene_core::Obb {
+            center: eye + cam.forward * (dist + 0.05),
+            rotation,
+            half_extents: Vector3::new(1.0, 1.0, 0.05),
+        };
+        let mut scene = typed_scene(&[(ObjectType::Box, (0.0, 1.0, 0.0), (1.0, 1.0, 1.0), 0.0)]);
+        scene.objects[1].obb = Some(scene_core::OrientedBox { obb, source: scene_core::ObbSource::Solved });
+        scene.objects[1].aabb = obb.aabb();
+        let world = World::new(&scene, 2.5).unwrap();
+        let mut f = Frame::default();
+        world.render(&cam, &mut f);
+        prop_assert_eq!(f.instance_at(16, 16), 1, "the surface fills the centre");
+        let mut seen = 0;
+        for y in 0..32 {
+            for x in 0..32 {
+                if f.instance_at(x, y) == 1 {
+                    seen += 1;
+                    prop_assert!((f.depth_at(x, y) - dist).abs() < 1e-4 * dist.max(1.0),
+                        "pixel {},{}: {} vs {}", x, y, f.depth_at(x, y), dist);
+                }
+            }
+        }
+        prop_assert!(seen >= 4);
+    }
+
+    /// A small object straight ahead is visible alone and invisible (and undetected) behind a
+    /// larger box placed halfway, at any heading and under both visibility rules.
+    #[test]
+    fn an_object_behind_another_is_never_visible(
+        yaw in 0.0f32..360.0, dist in 0.8f32..1.4, size in 0.08f32..0.2,
+    ) {
+        let (sy, cy) = yaw.to_radians().sin_cos();
+        let eye_y = 1.5;
+        let apple = (ObjectType::Apple, (sy * dist, eye_y, cy * dist), (size, size, size), 0.0);
+        let half = dist / 2.0;
+        let wall = (ObjectType::Fridge, (sy * half, eye_y, cy * half), (1.0, 1.0, 0.1), if yaw == 0.0 { 360.0 } else { yaw });
+        let p = pose(0.0, 0.0, yaw, 0.0);
+        for rule in [VisibilityRule::ObjectExtent, VisibilityRule::SeenPoint] {
+            let cfg = PerceptionConfig { visibility_rule: rule, ..small(64) };
+            let (alone, _) = observe(&typed_scene(&[apple]), &cfg, &p);
+            prop_assert!(alone.visible.contains(&1), "the object alone is visible");
+            let (hidden, _) = observe(&typed_scene(&[apple, wall]), &cfg, &p);
+            prop_assert!(!hidden.visible.contains(&1));
+            prop_assert!(hidden.detections.iter().all(|d| d.object != 1));
+            prop_assert!(hidden.visible.contains(&2));
         }
     }
 
@@ -121,7 +240,7 @@ proptest! {
     fn feature_cells_partition_the_pixels(boxes in prop::collection::vec(arb_box(), 1..6),
                                           yaw in 0.0f32..360.0, res in 7u32..40) {
         let scene = box_scene(&boxes);
-        let (o, _) = observe(&scene, &small(res), &pose(0.0, 0.0, yaw, 0.0));
+        let (o, f) = observe(&scene, &small(res), &pose(0.0, 0.0, yaw, 0.0));
         let nodes = o.context.len() / CONTEXT_COLS;
         for cell in 0..CELLS {
             let s: u32 = (0..=nodes).map(|c| u32::from(o.semantic[c * CELLS + cell])).sum();
@@ -130,6 +249,45 @@ proptest! {
             prop_assert!(o.cell_depth[cell] > 0.0);
         }
         prop_assert!(o.context.iter().all(|v| (0.0..=1.0).contains(v)));
+        // The map as documented: cell (r, c) covers rows r·H/7 .. (r+1)·H/7 (and columns
+        // alike); node 0 ("Box") is the fraction of its pixels showing a Box, the last
+        // fraction channel everything else, the depth channel the cell's mean depth.
+        let n = res as usize;
+        for r in 0..GRID {
+            for c in 0..GRID {
+                let (mut boxes_px, mut total, mut depth) = (0u32, 0u32, 0.0f64);
+                for y in r * n / GRID..(r + 1) * n / GRID {
+                    for x in c * n / GRID..(c + 1) * n / GRID {
+                        total += 1;
+                        boxes_px += u32::from(is_object(f.instance_at(x as u32, y as u32))
+                            && usize::from(f.instance_at(x as u32, y as u32)) != scene.floor);
+                        depth += f64::from(f.depth_at(x as u32, y as u32));
+                    }
+                }
+                let want = (boxes_px as f32 / total as f32 * 255.0).round() as u8;
+                prop_assert_eq!(o.semantic[r * GRID + c], want, "cell {},{}", r, c);
+                let other = ((total - boxes_px) as f32 / total as f32 * 255.0).round() as u8;
+                prop_assert_eq!(o.semantic[(nodes * GRID + r) * GRID + c], other);
+                prop_assert!(((depth / f64::from(total)) as f32 - o.view().cell_depth[r * GRID + c]).abs() < 1e-3);
+            }
+        }
+        // MJOLNIR's context of node 0 from the Box detections (protocol §4.4).
+        let dets: Vec<&Detection> = o.detections.iter().filter(|d| d.object_type == ObjectType::Box).collect();
+        let ctx = &o.context[..CONTEXT_COLS];
+        if dets.is_empty() {
+            prop_assert!(ctx.iter().all(|v| *v == 0.0));
+        } else {
+            let w = res as f32;
+            let k = dets.len() as f32;
+            let mx: f32 = dets.iter().map(|d| f32::from(d.bbox[0]) + f32::from(d.bbox[2])).sum::<f32>() / (2.0 * k) / w;
+            let my: f32 = dets.iter().map(|d| f32::from(d.bbox[1]) + f32::from(d.bbox[3])).sum::<f32>() / (2.0 * k) / w;
+            let ux = dets.iter().map(|d| d.bbox[2]).max().unwrap() - dets.iter().map(|d| d.bbox[0]).min().unwrap();
+            let uy = dets.iter().map(|d| d.bbox[3]).max().unwrap() - dets.iter().map(|d| d.bbox[1]).min().unwrap();
+            let area = f32::from(ux) * f32::from(uy) / (w * w);
+            for (got, want) in ctx.iter().zip([1.0, mx, my, area]) {
+                prop_assert!((got - want).abs() < 1e-5, "{:?} vs {:?}", ctx, [1.0, mx, my, area]);
+            }
+        }
     }
 }
 
@@ -336,6 +494,47 @@ fn corrupted_truncated_and_stale_files_are_rejected_and_rebuilt() {
     assert!(PreparedScene::read_checked(&path, &scene, &other_vocab, &cfg).is_err());
     let (_, how) = PreparedScene::load_or_build(dir.path(), &moved, &vocab, &cfg, None).unwrap();
     assert!(matches!(how, Provenance::Rebuilt(_)));
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// Whatever single byte of a prepared file is damaged (header, fingerprints, checksum or
+    /// payload), reading it fails, so `load_or_build` rebuilds instead of using it; and a
+    /// damaged byte after the version field reads as corruption, not as a stale file.
+    #[test]
+    fn any_damaged_byte_of_a_prepared_file_is_detected(pos in any::<prop::sample::Index>(), flip in 1u8..=255) {
+        static TINY: std::sync::OnceLock<(Scene, Vocabulary, PerceptionConfig, Vec<u8>)> = std::sync::OnceLock::new();
+        let (scene, vocab, cfg, bytes) = TINY.get_or_init(|| {
+            let (scene, vocab, cfg, p) = tiny_prepared();
+            let bytes = p.to_bytes();
+            (scene, vocab, cfg, bytes)
+        });
+        let mut bad = bytes.clone();
+        let i = pos.index(bad.len());
+        bad[i] ^= flip;
+        let want = Fingerprints::of(scene, vocab, cfg);
+        let read = PreparedScene::from_bytes(&bad);
+        let usable = read.as_ref().is_ok_and(|p| p.fingerprints() == want);
+        prop_assert!(!usable, "byte {} of {} flipped by {:#04x} went unnoticed", i, bad.len(), flip);
+        prop_assert!(read.is_err(), "byte {} of {}: parsed, rejected only as stale", i, bad.len());
+    }
+}
+
+#[test]
+fn vocabularies_too_large_for_the_file_format_are_refused() {
+    let names: Vec<String> = (0..=MAX_NODES).map(|i| format!("Node{i}")).collect();
+    let vocab = Vocabulary::from_names(names.iter().map(String::as_str)).unwrap();
+    let scene = box_scene(&[]);
+    let e = PreparedScene::build(&scene, &vocab, &small(16)).unwrap_err();
+    assert!(
+        matches!(e, Error::Config(ref m) if m.contains("too large")),
+        "{e}"
+    );
+    let ok: Vec<String> = (0..MAX_NODES).map(|i| format!("Node{i}")).collect();
+    let vocab = Vocabulary::from_names(ok.iter().map(String::as_str)).unwrap();
+    let p = PreparedScene::build(&scene, &vocab, &small(7)).unwrap();
+    assert_eq!(PreparedScene::from_bytes(&p.to_bytes()).unwrap(), p);
 }
 
 fn data() -> DataDir {

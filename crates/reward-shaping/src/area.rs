@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::non_negative;
+use crate::error::{finite, non_negative};
 use crate::partial::{Closeness, PartialSpec, combine, weight_table};
 use crate::{
     Aggregate, BinaryConfig, Error, ObjectMemory, Payout, PenaltyMode, RelationPrior, Result,
@@ -29,8 +29,13 @@ pub fn area_factor(first: f32, current: f32) -> f32 {
 pub struct AreaConfig {
     /// Step penalty (−0.01).
     pub step_penalty: f32,
-    /// Success reward, also `R_t` (5).
+    /// Success reward (5); also `R_t` unless [`Self::r_t`] is set.
     pub success: f32,
+    /// `R_t` of the partial reward `R_t · Pr · k'`, when it must differ from `success` (unset:
+    /// `success`). Set it with `success = 0` and `step_penalty = 0` to add this reward to
+    /// another in a [`crate::Sum`] without paying the base reward twice.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub r_t: Option<f32>,
     /// Scale `k` (0.1).
     pub k: f32,
     /// Payout rule (`new-best`, the reference code's); `first-sight` is rejected because the
@@ -54,6 +59,7 @@ impl Default for AreaConfig {
         AreaConfig {
             step_penalty: base.step_penalty,
             success: base.success,
+            r_t: None,
             k: 0.1,
             payout: Payout::NewBest,
             aggregate: Aggregate::Sum,
@@ -66,6 +72,12 @@ impl Default for AreaConfig {
 }
 
 impl AreaConfig {
+    /// `R_t`: [`Self::r_t`] if set, else `success`.
+    #[inline]
+    pub fn target_reward(&self) -> f32 {
+        self.r_t.unwrap_or(self.success)
+    }
+
     /// The base reward.
     #[inline]
     pub fn base(&self) -> BinaryConfig {
@@ -82,6 +94,9 @@ impl AreaConfig {
     /// payout (which would never pay).
     pub fn validate(&self) -> Result<()> {
         self.base().validate()?;
+        if let Some(r_t) = self.r_t {
+            finite("r_t", r_t)?;
+        }
         non_negative("k", self.k)?;
         if self.payout == Payout::FirstSight {
             return Err(Error::config(
@@ -124,7 +139,7 @@ impl AreaReward {
     pub fn new(cfg: AreaConfig, prior: Arc<RelationPrior>) -> Result<Self> {
         cfg.validate()?;
         let spec = PartialSpec::new(
-            cfg.success * cfg.k,
+            cfg.target_reward() * cfg.k,
             Closeness::Area,
             cfg.payout,
             cfg.aggregate,
@@ -288,16 +303,38 @@ mod tests {
         }
 
         #[test]
-        fn area_reset_restores_first_step_behaviour(episode in arb_episode(), payout in payout()) {
+        fn area_reset_restores_first_step_behaviour(
+            episode in arb_episode(),
+            before in arb_episode(),
+            payout in payout(),
+        ) {
+            // After any other episode and a reset, an episode pays exactly what it pays with a
+            // fresh memory, step by step (so first-seen areas were forgotten).
             let r = reward(payout);
+            let mut fresh = r.new_memory();
+            let want: Vec<RewardTerms> = episode.iter().map(|f| r.step(&mut fresh, &toaster_step(f))).collect();
             let mut m = r.new_memory();
-            for frame in &episode {
+            for frame in before.iter().chain(&episode) {
                 r.step(&mut m, &toaster_step(frame));
             }
             r.reset(&mut m);
-            for frame in &episode[..1] {
-                prop_assert!(r.step(&mut m, &toaster_step(frame)).partial().abs() < 1e-7);
+            prop_assert!(r.step(&mut m, &toaster_step(&episode[0])).partial().abs() < 1e-7);
+            r.reset(&mut m);
+            for (frame, w) in episode.iter().zip(&want) {
+                prop_assert_eq!(&r.step(&mut m, &toaster_step(frame)), w);
             }
+        }
+
+        #[test]
+        fn area_increment_never_pays_more_than_the_caps_of_the_objects_seen(episode in arb_episode()) {
+            let r = reward(Payout::Increment);
+            let mut m = r.new_memory();
+            let total: f32 = episode.iter().map(|f| r.step(&mut m, &toaster_step(f)).partial()).sum();
+            let mut objects: Vec<u32> = episode.iter().flatten().map(|s| s.object).collect();
+            objects.sort_unstable();
+            objects.dedup();
+            let caps: f32 = objects.iter().map(|o| 0.5 * weight_of(*o)).sum();
+            prop_assert!(total <= caps + 1e-4, "{} > {}", total, caps);
         }
     }
 }

@@ -71,7 +71,8 @@ impl Default for RewardConfig {
 #[serde(default, deny_unknown_fields)]
 pub struct SumConfig {
     /// The rewards to add; each includes its own base reward, so zero the base of all but
-    /// one (`step_penalty = 0`, `success = 0`).
+    /// one (`step_penalty = 0`, `success = 0`, and `r_t = 5` for a partial reward, whose
+    /// `R_t` is otherwise `success`).
     pub terms: Vec<RewardConfig>,
 }
 
@@ -603,6 +604,11 @@ mod tests {
             RewardConfig::Parent(ParentConfig::default()),
             RewardConfig::Depth(DepthConfig::default()),
             RewardConfig::Area(AreaConfig::default()),
+            RewardConfig::Area(AreaConfig {
+                success: 0.0,
+                r_t: Some(5.0),
+                ..AreaConfig::default()
+            }),
             RewardConfig::ReferenceCode(ReferenceConfig::default()),
             RewardConfig::Geodesic(GeodesicConfig::default()),
             RewardConfig::Potential(PotentialConfig::default()),
@@ -742,22 +748,114 @@ mod tests {
         assert!(PriorConfig::default().validate().is_ok());
     }
 
+    #[test]
+    fn a_sum_of_depth_and_area_pays_one_base_and_both_partials() {
+        // The documented way to add two partial rewards: zero the base of one and keep its R_t.
+        let text = "[reward]\nkind = \"sum\"\n[[reward.terms]]\nkind = \"depth\"\n\
+                    [[reward.terms]]\nkind = \"area\"\nstep_penalty = 0\nsuccess = 0\nr_t = 5\n";
+        let sum = from_toml(text).unwrap().build(&kitchen_prior()).unwrap();
+        let mut m = sum.new_memory();
+        let first = [see(0, Toaster, false, 0.04, 2.0)];
+        let t = sum.step(&mut m, &toaster_step(&first));
+        assert_relative_eq!(t.step_penalty, -0.01);
+        assert_relative_eq!(t.partial_target, 0.35, epsilon = 1e-6);
+        // The box grows to 0.16: depth pays 0.5 · 0.85 at 1 m, area 0.5 · (1 − √(1/4)).
+        let nearer = [see(0, Toaster, false, 0.16, 1.0)];
+        let t = sum.step(&mut m, &toaster_step(&nearer));
+        assert_relative_eq!(t.partial_target, 0.425 + 0.25, epsilon = 1e-6);
+        let done =
+            StepContext::new(Action::Done, Toaster, RoomType::Kitchen, &nearer).with_success(true);
+        assert_relative_eq!(sum.step(&mut m, &done).total(), 5.0);
+    }
+
+    /// Every kind's default configuration (and a sum), under random actions and success flags.
+    fn every_kind() -> Vec<RewardConfig> {
+        vec![
+            RewardConfig::default(),
+            RewardConfig::Parent(ParentConfig::default()),
+            RewardConfig::Depth(DepthConfig::default()),
+            RewardConfig::Area(AreaConfig::default()),
+            RewardConfig::ReferenceCode(ReferenceConfig::default()),
+            RewardConfig::ReferenceCode(ReferenceConfig {
+                variant: ReferenceVariant::DenseDepth,
+                ..ReferenceConfig::default()
+            }),
+            RewardConfig::Geodesic(GeodesicConfig::default()),
+            RewardConfig::Potential(PotentialConfig::default()),
+            RewardConfig::Sum(SumConfig {
+                terms: vec![
+                    RewardConfig::Depth(DepthConfig::default()),
+                    RewardConfig::Area(AreaConfig {
+                        step_penalty: 0.0,
+                        success: 0.0,
+                        r_t: Some(5.0),
+                        ..AreaConfig::default()
+                    }),
+                ],
+            }),
+        ]
+    }
+
     proptest! {
         #[test]
         fn sums_and_scales_add_up(episode in arb_episode(), factor in -2.0f32..2.0) {
             let prior = kitchen_prior();
+            let area_cfg = AreaConfig { step_penalty: 0.0, success: 0.0, r_t: Some(5.0), ..AreaConfig::default() };
             let depth = RewardConfig::Depth(DepthConfig::default()).build(&prior).unwrap();
-            let area = RewardConfig::Area(AreaConfig { step_penalty: 0.0, success: 0.0, ..AreaConfig::default() }).build(&prior).unwrap();
+            let area = RewardConfig::Area(area_cfg).build(&prior).unwrap();
             let both = RewardConfig::Sum(SumConfig { terms: vec![
                 RewardConfig::Depth(DepthConfig::default()),
-                RewardConfig::Scaled(ScaledConfig { factor, reward: Box::new(RewardConfig::Area(AreaConfig { step_penalty: 0.0, success: 0.0, ..AreaConfig::default() })) }),
+                RewardConfig::Scaled(ScaledConfig { factor, reward: Box::new(RewardConfig::Area(area_cfg)) }),
             ]}).build(&prior).unwrap();
             let (mut md, mut ma, mut mb) = (depth.new_memory(), area.new_memory(), both.new_memory());
             for frame in &episode {
                 let ctx = toaster_step(frame);
-                let want = depth.step(&mut md, &ctx).total() + factor * area.step(&mut ma, &ctx).total();
+                let a = area.step(&mut ma, &ctx);
+                // The base-less area term pays partials only.
+                prop_assert!(a.step_penalty.abs() < 1e-9 && a.success.abs() < 1e-9);
+                let want = depth.step(&mut md, &ctx).total() + factor * a.total();
                 let got = both.step(&mut mb, &ctx).total();
                 prop_assert!((want - got).abs() < 1e-5);
+            }
+        }
+
+        /// For every kind: each term is finite, and the success term is paid exactly on a
+        /// successful Done (5) and is 0 on every other step.
+        #[test]
+        fn every_kind_pays_success_only_on_a_successful_done(
+            steps in proptest::collection::vec((0usize..6, any::<bool>(), arb_frame(), 0.0f32..5.0), 1..40),
+        ) {
+            for cfg in every_kind() {
+                let r = cfg.build(&kitchen_prior()).unwrap();
+                let mut m = r.new_memory();
+                for (i, (a, success, frame, d)) in steps.iter().enumerate() {
+                    let action = Action::ALL[*a];
+                    let success = *success && action == Action::Done;
+                    let ctx = toaster_step(frame)
+                        .with_success(success)
+                        .with_privileged(*d, 0.25)
+                        .with_state(scene_core::AgentState {
+                            x: i as i32 % 3,
+                            z: 0,
+                            rotation: scene_core::Rotation::from_steps(0),
+                            horizon: 0,
+                        });
+                    let mut ctx = ctx;
+                    ctx.action = action;
+                    ctx.terminal = action == Action::Done;
+                    let t = r.step(&mut m, &ctx);
+                    for v in [t.step_penalty, t.success, t.partial_target, t.partial_parents, t.shaping] {
+                        prop_assert!(v.is_finite(), "{}: {:?}", cfg.kind(), t);
+                    }
+                    if success {
+                        prop_assert!((t.success - 5.0).abs() < 1e-6, "{}: {:?}", cfg.kind(), t);
+                    } else {
+                        prop_assert!(t.success.abs() < 1e-9, "{}: {:?}", cfg.kind(), t);
+                    }
+                    if action == Action::Done {
+                        r.reset(&mut m);
+                    }
+                }
             }
         }
     }

@@ -19,7 +19,9 @@ pub struct Sighting {
     pub visible: bool,
     /// Bounding-box area as a fraction of the frame, in `(0, 1]`.
     pub box_area: f32,
-    /// Mean depth inside the bounding box, metres.
+    /// Mean depth inside the bounding box, metres. A value that is not positive and finite
+    /// (perception reports 0 when noise left no valid depth pixel in the box) means "unknown":
+    /// the depth-based rewards then ignore the sighting.
     pub mean_box_depth: f32,
 }
 

@@ -30,8 +30,13 @@ pub fn depth_factor(d: f32, m: f32, c: f32) -> f32 {
 pub struct DepthConfig {
     /// Step penalty (−0.01).
     pub step_penalty: f32,
-    /// Success reward, also `R_t` (5).
+    /// Success reward (5); also `R_t` unless [`Self::r_t`] is set.
     pub success: f32,
+    /// `R_t` of the partial reward `R_t · Pr · k'`, when it must differ from `success` (unset:
+    /// `success`). Set it with `success = 0` and `step_penalty = 0` to add this reward to
+    /// another in a [`crate::Sum`] without paying the base reward twice.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub r_t: Option<f32>,
     /// Scale `k` (0.1).
     pub k: f32,
     /// Slope `m` per metre (−0.15); must not be positive.
@@ -59,6 +64,7 @@ impl Default for DepthConfig {
         DepthConfig {
             step_penalty: base.step_penalty,
             success: base.success,
+            r_t: None,
             k: 0.1,
             m: -0.15,
             c: 1.0,
@@ -73,6 +79,12 @@ impl Default for DepthConfig {
 }
 
 impl DepthConfig {
+    /// `R_t`: [`Self::r_t`] if set, else `success`.
+    #[inline]
+    pub fn target_reward(&self) -> f32 {
+        self.r_t.unwrap_or(self.success)
+    }
+
     /// The base reward.
     #[inline]
     pub fn base(&self) -> BinaryConfig {
@@ -89,6 +101,9 @@ impl DepthConfig {
     /// reward must not grow with distance).
     pub fn validate(&self) -> Result<()> {
         self.base().validate()?;
+        if let Some(r_t) = self.r_t {
+            finite("r_t", r_t)?;
+        }
         non_negative("k", self.k)?;
         finite("m", self.m)?;
         finite("c", self.c)?;
@@ -133,7 +148,7 @@ impl DepthReward {
     pub fn new(cfg: DepthConfig, prior: Arc<RelationPrior>) -> Result<Self> {
         cfg.validate()?;
         let spec = PartialSpec::new(
-            cfg.success * cfg.k,
+            cfg.target_reward() * cfg.k,
             Closeness::Depth { m: cfg.m, c: cfg.c },
             cfg.payout,
             cfg.aggregate,
@@ -220,6 +235,49 @@ mod tests {
     }
 
     #[test]
+    fn unknown_depths_pay_nothing() {
+        // Perception reports a box depth of 0 when noise left no valid pixel in the box: that
+        // is no measurement, not the nearest possible object.
+        for payout in [Payout::NewBest, Payout::EveryStep] {
+            assert_eq!(walk(payout, &[0.0, f32::NAN, -1.0]), [0.0, 0.0, 0.0]);
+            // A later real measurement is the object's first.
+            assert_relative_eq!(walk(payout, &[0.0, 2.0])[1], 0.35, epsilon = 1e-6);
+        }
+    }
+
+    #[test]
+    fn r_t_decouples_the_partial_scale_from_the_success_reward() {
+        let r = DepthReward::new(
+            DepthConfig {
+                step_penalty: 0.0,
+                success: 0.0,
+                r_t: Some(5.0),
+                ..DepthConfig::default()
+            },
+            kitchen_prior(),
+        )
+        .unwrap();
+        let mut m = r.new_memory();
+        let seen = [see(0, Toaster, false, 0.01, 2.0)];
+        let t = r.step(&mut m, &toaster_step(&seen));
+        assert_relative_eq!(t.partial_target, 0.35, epsilon = 1e-6);
+        assert_relative_eq!(t.step_penalty, 0.0);
+        let mut done = toaster_step(&seen).with_success(true);
+        done.action = scene_core::Action::Done;
+        assert_relative_eq!(r.step(&mut m, &done).total(), 0.0);
+        assert!(
+            DepthReward::new(
+                DepthConfig {
+                    r_t: Some(f32::NAN),
+                    ..DepthConfig::default()
+                },
+                kitchen_prior()
+            )
+            .is_err()
+        );
+    }
+
+    #[test]
     fn parents_are_weighted_by_pr() {
         let r = reward(Payout::NewBest);
         let mut m = r.new_memory();
@@ -259,8 +317,8 @@ mod tests {
         fn depth_is_finite_bounded_and_non_increasing_in_d(
             episode in arb_episode(),
             payout in payout(),
-            d1 in 0.0f32..10.0,
-            d2 in 0.0f32..10.0,
+            d1 in 0.001f32..10.0,
+            d2 in 0.001f32..10.0,
         ) {
             let r = reward(payout);
             let mut m = r.new_memory();
@@ -282,6 +340,17 @@ mod tests {
                     prop_assert!(*paid <= 0.5 * weight_of(o as u32) + 1e-5);
                 }
             }
+            // Over the whole episode, increment pays each object at most its cap, so the
+            // total is at most the caps of the distinct objects seen; first-sight too.
+            if matches!(payout, Payout::Increment | Payout::FirstSight) {
+                let mut m = r.new_memory();
+                let total: f32 = episode.iter().map(|f| r.step(&mut m, &toaster_step(f)).partial()).sum();
+                let mut objects: Vec<u32> = episode.iter().flatten().map(|s| s.object).collect();
+                objects.sort_unstable();
+                objects.dedup();
+                let caps: f32 = objects.iter().map(|o| 0.5 * weight_of(*o)).sum();
+                prop_assert!(total <= caps + 1e-4, "{} > {}", total, caps);
+            }
             // All else equal, a nearer object pays at least as much (first step, fresh memory).
             let (near, far) = if d1 <= d2 { (d1, d2) } else { (d2, d1) };
             let pay = |d: f32| {
@@ -295,7 +364,7 @@ mod tests {
 
         #[test]
         fn depth_increment_total_per_object_never_exceeds_its_cap(
-            depths in proptest::collection::vec(0.0f32..10.0, 1..40),
+            depths in proptest::collection::vec(0.001f32..10.0, 1..40),
         ) {
             let r = reward(Payout::Increment);
             let mut m = r.new_memory();
@@ -311,17 +380,24 @@ mod tests {
         }
 
         #[test]
-        fn depth_reset_restores_first_step_behaviour(episode in arb_episode(), payout in payout()) {
+        fn depth_reset_restores_first_step_behaviour(
+            episode in arb_episode(),
+            before in arb_episode(),
+            payout in payout(),
+        ) {
+            // After any other episode and a reset, an episode pays exactly what it pays with a
+            // fresh memory, step by step.
             let r = reward(payout);
             let mut fresh = r.new_memory();
-            let first = r.step(&mut fresh, &toaster_step(&episode[0]));
+            let want: Vec<RewardTerms> = episode.iter().map(|f| r.step(&mut fresh, &toaster_step(f))).collect();
             let mut m = r.new_memory();
-            for frame in &episode {
+            for frame in before.iter().chain(&episode) {
                 r.step(&mut m, &toaster_step(frame));
             }
             r.reset(&mut m);
-            let again = r.step(&mut m, &toaster_step(&episode[0]));
-            prop_assert!((first.total() - again.total()).abs() < 1e-6);
+            for (frame, w) in episode.iter().zip(&want) {
+                prop_assert_eq!(&r.step(&mut m, &toaster_step(frame)), w);
+            }
         }
     }
 }

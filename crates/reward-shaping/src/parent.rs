@@ -18,8 +18,13 @@ use crate::{
 pub struct ParentConfig {
     /// Step penalty (−0.01).
     pub step_penalty: f32,
-    /// Success reward, also `R_t` (5).
+    /// Success reward (5); also `R_t` unless [`Self::r_t`] is set.
     pub success: f32,
+    /// `R_t` of the partial reward `R_t · Pr · k'`, when it must differ from `success` (unset:
+    /// `success`). Set it with `success = 0` and `step_penalty = 0` to add this reward to
+    /// another in a [`crate::Sum`] without paying the base reward twice.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub r_t: Option<f32>,
     /// The constant `k` (0.1), so a parent with Pr = 1 pays 0.5.
     pub k: f32,
     /// Pay only parents whose mean box depth is at most this many metres: the paper describes
@@ -42,6 +47,7 @@ impl Default for ParentConfig {
         ParentConfig {
             step_penalty: base.step_penalty,
             success: base.success,
+            r_t: None,
             k: 0.1,
             max_distance: None,
             sighting: SightingRule::Visible,
@@ -52,6 +58,12 @@ impl Default for ParentConfig {
 }
 
 impl ParentConfig {
+    /// `R_t`: [`Self::r_t`] if set, else `success`.
+    #[inline]
+    pub fn target_reward(&self) -> f32 {
+        self.r_t.unwrap_or(self.success)
+    }
+
     /// The base reward.
     #[inline]
     pub fn base(&self) -> BinaryConfig {
@@ -68,6 +80,9 @@ impl ParentConfig {
     /// `max_distance`.
     pub fn validate(&self) -> Result<()> {
         self.base().validate()?;
+        if let Some(r_t) = self.r_t {
+            finite("r_t", r_t)?;
+        }
         non_negative("k", self.k)?;
         if let Some(d) = self.max_distance {
             finite("max_distance", d)?;
@@ -112,7 +127,7 @@ impl ParentReward {
     pub fn new(cfg: ParentConfig, prior: Arc<RelationPrior>) -> Result<Self> {
         cfg.validate()?;
         let spec = PartialSpec::new(
-            cfg.success * cfg.k,
+            cfg.target_reward() * cfg.k,
             Closeness::Constant,
             Payout::FirstSight,
             cfg.aggregate,
@@ -195,6 +210,9 @@ mod tests {
         let far = [see(1, CounterTop, true, 0.3, 1.4)];
         let t = r.step(&mut m, &toaster_step(&far));
         assert_relative_eq!(t.total(), -0.01);
+        // An unknown depth is not within the threshold.
+        let unknown = [see(1, CounterTop, true, 0.3, 0.0)];
+        assert_relative_eq!(r.step(&mut m, &toaster_step(&unknown)).total(), -0.01);
         let near = [see(1, CounterTop, true, 0.3, 0.9)];
         let t = r.step(&mut m, &toaster_step(&near));
         assert_relative_eq!(t.total(), 0.45);

@@ -151,8 +151,9 @@ impl Measure for DepthM {
     }
     #[inline(always)]
     fn valid(q: f32) -> bool {
-        // Two comparisons, both false for NaN.
-        (0.0..f32::INFINITY).contains(&q)
+        // Two comparisons, both false for NaN. A real surface is never at depth 0: 0 is
+        // perception's "no valid depth pixel in the box" (noise), and must not pay the most.
+        q > 0.0 && q < f32::INFINITY
     }
     #[inline(always)]
     fn factor(self, q: f32, _: f32) -> f32 {
@@ -420,8 +421,10 @@ impl Frame<'_> {
         }
         let is_target = t == self.target;
         let q = M::quantity(s);
-        // NaN depths fail the distance test, as they should when a threshold is set.
-        let near = self.max_distance == f32::INFINITY || s.mean_box_depth <= self.max_distance;
+        // Unknown depths (NaN, or perception's 0) fail the distance test when a threshold is
+        // set.
+        let near = self.max_distance == f32::INFINITY
+            || (s.mean_box_depth > 0.0 && s.mean_box_depth <= self.max_distance);
         let counts =
             (s.visible || !self.need_visible) && M::valid(q) && near && s.object < MAX_OBJECT_INDEX;
         counts.then_some((w, q, is_target))

@@ -40,8 +40,13 @@ pub enum Phi {
 pub struct PotentialConfig {
     /// Step penalty (−0.01).
     pub step_penalty: f32,
-    /// Success reward, also `R_t` (5).
+    /// Success reward (5); also `R_t` unless [`Self::r_t`] is set.
     pub success: f32,
+    /// `R_t` of the partial reward `R_t · Pr · k'`, when it must differ from `success` (unset:
+    /// `success`). Set it with `success = 0` and `step_penalty = 0` to add this reward to
+    /// another in a [`crate::Sum`] without paying the base reward twice.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub r_t: Option<f32>,
     /// The potential's closeness (`depth`).
     pub phi: Phi,
     /// Scale `k` (0.1): `Φ ≤ R_t · k` with `max` aggregation.
@@ -70,6 +75,7 @@ impl Default for PotentialConfig {
         PotentialConfig {
             step_penalty: base.step_penalty,
             success: base.success,
+            r_t: None,
             phi: Phi::Depth,
             k: 0.1,
             m: -0.15,
@@ -85,6 +91,12 @@ impl Default for PotentialConfig {
 }
 
 impl PotentialConfig {
+    /// `R_t`: [`Self::r_t`] if set, else `success`.
+    #[inline]
+    pub fn target_reward(&self) -> f32 {
+        self.r_t.unwrap_or(self.success)
+    }
+
     /// The base reward.
     #[inline]
     pub fn base(&self) -> BinaryConfig {
@@ -101,6 +113,9 @@ impl PotentialConfig {
     /// `gamma` outside `(0, 1]`.
     pub fn validate(&self) -> Result<()> {
         self.base().validate()?;
+        if let Some(r_t) = self.r_t {
+            finite("r_t", r_t)?;
+        }
         non_negative("k", self.k)?;
         finite("m", self.m)?;
         finite("c", self.c)?;
@@ -165,7 +180,7 @@ impl PotentialReward {
             Phi::Area => Closeness::Area,
         };
         let spec = PartialSpec::new(
-            cfg.success * cfg.k,
+            cfg.target_reward() * cfg.k,
             closeness,
             Payout::EveryStep,
             cfg.aggregate,

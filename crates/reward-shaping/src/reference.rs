@@ -555,7 +555,9 @@ impl ReferenceReward {
             first_of_type(ctx.sightings, t)
                 .filter(|s| s.box_area > 0.0)
                 .map(|s| s.mean_box_depth)
-                .filter(|d| !d.is_nan())
+                // No usable depth (NaN, or perception's 0 for a box without valid pixels)
+                // counts as out of frame rather than as the nearest possible.
+                .filter(|d| *d > 0.0)
                 .unwrap_or(f32::INFINITY)
         };
         let d = depth(ctx.target);
@@ -1020,6 +1022,52 @@ mod tests {
     }
 
     #[test]
+    fn an_episode_of_new_states_does_not_grow_the_visited_list() {
+        // `step` must not allocate: after a reset, an episode of up to EPISODE_HEADROOM new
+        // states fits in the visited list as it is, however many episodes came before.
+        let r = reward(ReferenceConfig::default());
+        let mut m = r.new_memory();
+        let frame = [see(3, CounterTop, true, 0.3, 1.0)];
+        for episode in 0..6i32 {
+            r.reset(&mut m);
+            let capacity = m.visited().capacity();
+            for i in 0..EPISODE_HEADROOM as i32 {
+                let ctx =
+                    StepContext::new(MoveAhead, Toaster, Kitchen, &frame).with_state(StateKey {
+                        x: i,
+                        z: episode,
+                        rotation: 0,
+                        horizon: 0,
+                    });
+                r.step(&mut m, &ctx);
+            }
+            assert_eq!(m.visited().capacity(), capacity, "episode {episode}");
+            assert_eq!(m.visited().len(), (episode as usize + 1) * EPISODE_HEADROOM);
+        }
+    }
+
+    #[test]
+    fn dense_depth_ignores_unknown_depths() {
+        // A box whose depth is unknown (perception's 0) is not the nearest possible box: it
+        // counts as not in frame, so the parents get their turn and the target's minimum stays.
+        let r = reward(ReferenceConfig {
+            variant: ReferenceVariant::DenseDepth,
+            gate: Gate::Open,
+            ..ReferenceConfig::default()
+        });
+        let mut s = Script::new(&r, Toaster, Kitchen);
+        let frame = [
+            see(1, Toaster, false, 0.01, 0.0),
+            see(4, CounterTop, false, 0.2, 3.0),
+        ];
+        assert_relative_eq!(s.total(MoveAhead, 0, &frame), 6.3, epsilon = 1e-5);
+        assert_relative_eq!(
+            s.total(MoveAhead, 0, &[see(1, Toaster, false, 0.01, 3.0)]),
+            3.5
+        );
+    }
+
+    #[test]
     fn tables_persist_within_a_scene_but_not_across_scenes() {
         let r = reward(ReferenceConfig {
             gate: Gate::Open,
@@ -1098,6 +1146,41 @@ mod tests {
             r.reset(&mut m);
             if cfg.gate == Gate::VisitedStates {
                 prop_assert_eq!(m.visited().len(), visited.len());
+            }
+        }
+
+        /// `sparse` pays each parent instance at most once between two Dones (MJOLNIR's
+        /// `seen_list`), whatever the gate and however long the episode, resets included.
+        #[test]
+        fn sparse_pays_each_parent_instance_at_most_once_between_dones(
+            open in any::<bool>(),
+            steps in proptest::collection::vec((0usize..5, 0i32..3, crate::partial::test_util::arb_frame(), any::<bool>()), 1..60),
+        ) {
+            let r = reward(ReferenceConfig {
+                gate: if open { Gate::Open } else { Gate::VisitedStates },
+                ..ReferenceConfig::default()
+            });
+            let mut m = r.new_memory();
+            let mut payments = 0usize;
+            let mut eligible = std::collections::BTreeSet::new();
+            for (a, x, frame, reset) in &steps {
+                if *reset {
+                    r.reset(&mut m);
+                }
+                for s in frame {
+                    if s.visible && matches!(s.object_type, CounterTop | DiningTable) {
+                        eligible.insert(s.object);
+                    }
+                }
+                let ctx = StepContext::new(Action::ALL[*a], Toaster, Kitchen, frame).with_state(at(*x));
+                let t = r.step(&mut m, &ctx);
+                if t.partial_parents > 0.0 {
+                    payments += 1;
+                    // The instance paid is in the seen list from now on.
+                    let paid: Vec<u32> = frame.iter().map(|s| s.object).filter(|o| m.is_seen(*o)).collect();
+                    prop_assert!(!paid.is_empty());
+                }
+                prop_assert!(payments <= eligible.len(), "{} payments for {} instances", payments, eligible.len());
             }
         }
     }

@@ -92,7 +92,8 @@ impl<R: Reward + ?Sized> Reward for Arc<R> {
 /// The sum of two rewards, term by term; each keeps its own memory.
 ///
 /// Each variant of this crate includes the binary base reward (step penalty and success), so
-/// when summing two of them, zero the base of one (`step_penalty = 0`, `success = 0`).
+/// when summing two of them, zero the base of one (`step_penalty = 0`, `success = 0`); a
+/// partial reward whose `success` is zeroed keeps its scale `R_t` through its `r_t` option.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Sum<A, B>(pub A, pub B);
 

@@ -133,7 +133,8 @@ pub enum Error {
         "no iTHOR data found (looked in: {searched}); pass --data-dir DIR or set OBJNAV_DATA_DIR \
          to a folder with ithor/objects and ithor/layouts. The data is public: object metadata \
          from Kajiih/rl_ai2thor (dev/data/objects_metadata_samples), layouts from \
-         askforalfred/alfred (gen/layouts); see the data README"
+         askforalfred/alfred (gen/layouts), asset database from allenai/procthor; see the section \
+         Data of objnav's README.md"
     )]
     NoData {
         /// The places that were searched, joined.

@@ -23,7 +23,11 @@ impl StateId {
 }
 
 /// All states of a scene and the transitions between them.
+///
+/// Deserializing checks the tables' sizes and that every edge names a state of the graph, so a
+/// hand-edited file cannot make [`StateGraph::next`] or BFS index out of bounds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "GraphData")]
 pub struct StateGraph {
     grid: Grid,
     horizons: Vec<i32>,
@@ -32,6 +36,46 @@ pub struct StateGraph {
     /// Reverse edges in CSR form: predecessors of `s` are `rev[rev_start[s]..rev_start[s+1]]`.
     rev_start: Vec<u32>,
     rev: Vec<u32>,
+}
+
+/// The serialized form of a [`StateGraph`], checked on the way in.
+#[derive(Deserialize)]
+struct GraphData {
+    grid: Grid,
+    horizons: Vec<i32>,
+    next: Vec<[u32; NUM_MOVES]>,
+    rev_start: Vec<u32>,
+    rev: Vec<u32>,
+}
+
+impl TryFrom<GraphData> for StateGraph {
+    type Error = crate::Error;
+    fn try_from(d: GraphData) -> Result<Self> {
+        let bad = |what: &str| crate::Error::Config(format!("invalid state graph: {what}"));
+        if d.horizons.is_empty() || d.horizons.windows(2).any(|w| w[0] >= w[1]) {
+            return Err(bad("horizons must be strictly ascending and not empty"));
+        }
+        let n = d.grid.len() * Rotation::COUNT * d.horizons.len();
+        if d.next.len() != n || d.rev_start.len() != n + 1 {
+            return Err(bad("table sizes do not match points × 8 × horizons"));
+        }
+        if d.next.iter().flatten().any(|t| *t as usize >= n)
+            || d.rev.iter().any(|t| *t as usize >= n)
+        {
+            return Err(bad("an edge names a state outside the graph"));
+        }
+        let monotone = d.rev_start.windows(2).all(|w| w[0] <= w[1]);
+        if d.rev_start[0] != 0 || !monotone || d.rev_start[n] as usize != d.rev.len() {
+            return Err(bad("reverse-edge offsets are inconsistent"));
+        }
+        Ok(StateGraph {
+            grid: d.grid,
+            horizons: d.horizons,
+            next: d.next,
+            rev_start: d.rev_start,
+            rev: d.rev,
+        })
+    }
 }
 
 impl StateGraph {
@@ -112,6 +156,10 @@ impl StateGraph {
     }
 
     /// The id of the state at point index `point`, rotation and horizon index.
+    ///
+    /// # Panics
+    /// In debug builds, when `point` or `horizon_index` is out of range (release builds then
+    /// return an id that is not the state's).
     pub fn id_of(&self, point: usize, rotation: Rotation, horizon_index: usize) -> StateId {
         debug_assert!(point < self.grid.len() && horizon_index < self.horizons.len());
         StateId(
@@ -145,12 +193,15 @@ impl StateGraph {
         }
     }
 
-    /// Point index of a state.
+    /// Point index of a state (meaningless for an id out of range).
     pub fn point_of(&self, id: StateId) -> usize {
         id.index() / self.horizons.len() / Rotation::COUNT
     }
 
     /// The state after `action` (the same state when it fails, and for Done).
+    ///
+    /// # Panics
+    /// When `id` is out of range and `action` is not Done.
     #[inline]
     pub fn next(&self, id: StateId, action: Action) -> StateId {
         match action {
@@ -160,6 +211,9 @@ impl StateGraph {
     }
 
     /// Successors for the five moving actions, in action order.
+    ///
+    /// # Panics
+    /// When `id` is out of range.
     pub fn successors(&self, id: StateId) -> [StateId; NUM_MOVES] {
         self.next[id.index()].map(StateId)
     }
@@ -170,13 +224,19 @@ impl StateGraph {
     }
 
     /// Predecessors of `id` (states with an action leading to `id`).
+    ///
+    /// # Panics
+    /// When `id` is out of range.
     pub fn predecessors(&self, id: StateId) -> &[u32] {
         let i = id.index();
         &self.rev[self.rev_start[i] as usize..self.rev_start[i + 1] as usize]
     }
 
     /// Shortest action counts from every state to the nearest state of `goals` (multi-source
-    /// BFS on the reversed graph).
+    /// BFS on the reversed graph). Paths longer than 65,534 actions count as unreachable.
+    ///
+    /// # Panics
+    /// When a goal id is out of range.
     pub fn distances_to(&self, goals: impl IntoIterator<Item = StateId>) -> Distances {
         let mut d = vec![Distances::UNREACHABLE; self.len()];
         let mut queue = VecDeque::new();
@@ -188,6 +248,10 @@ impl StateGraph {
         }
         while let Some(s) = queue.pop_front() {
             let ds = d[s as usize];
+            // Distances are u16: paths longer than the marker count as unreachable.
+            if ds + 1 == Distances::UNREACHABLE {
+                continue;
+            }
             for &p in self.predecessors(StateId(s)) {
                 if d[p as usize] == Distances::UNREACHABLE {
                     d[p as usize] = ds + 1;
@@ -215,6 +279,9 @@ impl Distances {
     pub const UNREACHABLE: u16 = u16::MAX;
 
     /// The fewest actions (without the final Done) from `id` to a goal state.
+    ///
+    /// # Panics
+    /// When `id` is out of range.
     #[inline]
     pub fn actions(&self, id: StateId) -> Option<u32> {
         let d = self.actions[id.index()];
@@ -224,6 +291,9 @@ impl Distances {
     /// The length of an optimal episode from `id`: its actions including the final Done, which
     /// equals the node count of the shortest path (`len(nx.shortest_path(...))` of the reference
     /// code). This is the `L` of SPL and of the `L ≥ 5` bucket.
+    ///
+    /// # Panics
+    /// When `id` is out of range.
     #[inline]
     pub fn episode_len(&self, id: StateId) -> Option<u32> {
         self.actions(id).map(|a| a + 1)
@@ -359,6 +429,58 @@ mod tests {
         assert!(geodesic_metres(&g, &free, &[0])[3].is_finite());
     }
 
+    #[test]
+    fn graphs_round_trip_through_serde_and_reject_tampering() {
+        let g = grid(&[(0, 0), (0, 1), (1, 1)]);
+        let sg = StateGraph::build(&g, &NavConfig::default()).unwrap();
+        let json = serde_json::to_value(&sg).unwrap();
+        let back: StateGraph = serde_json::from_value(json.clone()).unwrap();
+        assert_eq!(back, sg);
+        let mut edge = json.clone();
+        edge["next"][0][0] = serde_json::json!(10_000);
+        let e = serde_json::from_value::<StateGraph>(edge).unwrap_err();
+        assert!(e.to_string().contains("outside the graph"), "{e}");
+        let mut short = json.clone();
+        short["next"].as_array_mut().unwrap().pop();
+        assert!(serde_json::from_value::<StateGraph>(short).is_err());
+        let mut rev = json.clone();
+        rev["rev_start"][1] = serde_json::json!(1_000_000);
+        assert!(serde_json::from_value::<StateGraph>(rev).is_err());
+        let mut horizons = json;
+        horizons["horizons"] = serde_json::json!([30, 0]);
+        assert!(serde_json::from_value::<StateGraph>(horizons).is_err());
+    }
+
+    /// Brute-force geodesic distances by relaxing every move to a fixed point.
+    fn brute_force_metres(g: &Grid, cfg: &NavConfig, goal: usize) -> Vec<f32> {
+        let mut d = vec![f32::INFINITY; g.len()];
+        d[goal] = 0.0;
+        loop {
+            let mut changed = false;
+            for (i, p) in g.points().iter().enumerate() {
+                for r in 0..8 {
+                    let rot = Rotation::from_steps(r);
+                    if let Some((x, z)) = g.move_target(p.x, p.z, rot, cfg.diagonal) {
+                        let j = g.index_of(x, z).unwrap();
+                        let w = if rot.is_diagonal() {
+                            0.25 * std::f32::consts::SQRT_2
+                        } else {
+                            0.25
+                        };
+                        // Distance *to* the goal: i reaches the goal through j.
+                        if d[j] + w < d[i] - 1e-6 {
+                            d[i] = d[j] + w;
+                            changed = true;
+                        }
+                    }
+                }
+            }
+            if !changed {
+                return d;
+            }
+        }
+    }
+
     /// Brute-force shortest action counts by iterating relaxation to a fixed point.
     fn brute_force(sg: &StateGraph, goals: &[StateId]) -> Vec<u32> {
         let mut d = vec![u32::MAX; sg.len()];
@@ -383,6 +505,25 @@ mod tests {
 
     proptest! {
         #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+        #[test]
+        fn geodesic_metres_agree_with_brute_force(
+            cells in proptest::collection::btree_set((0i32..5, 0i32..5), 1..20),
+            goal in any::<prop::sample::Index>(),
+            rule in prop::sample::select(vec![DiagonalRule::Free, DiagonalRule::OneSide, DiagonalRule::BothSides]),
+        ) {
+            let pts: Vec<(i32, i32)> = cells.into_iter().collect();
+            let g = grid(&pts);
+            let cfg = NavConfig { diagonal: rule, ..NavConfig::default() };
+            let goal = goal.index(g.len());
+            let d = geodesic_metres(&g, &cfg, &[goal]);
+            let bf = brute_force_metres(&g, &cfg, goal);
+            for (a, b) in d.iter().zip(&bf) {
+                // Both infinite (unreachable), or equal up to rounding.
+                let same = (a.is_infinite() && b.is_infinite()) || (a - b).abs() < 1e-4;
+                prop_assert!(same, "{} vs {}", a, b);
+            }
+        }
+
         #[test]
         fn bfs_agrees_with_brute_force_and_is_consistent(
             cells in proptest::collection::btree_set((0i32..5, 0i32..5), 1..20),

@@ -46,8 +46,8 @@ pub use loader::{
     parse_objects,
 };
 pub use nav::{
-    Action, AgentState, DiagonalRule, Grid, GridPoint, NUM_ACTIONS, NUM_MOVES, NavConfig, Pose,
-    Rotation, Transition, step,
+    Action, AgentState, DiagonalRule, Grid, GridPoint, MAX_GRID_CELLS, NUM_ACTIONS, NUM_MOVES,
+    NavConfig, Pose, Rotation, Transition, step,
 };
 pub use object::{ObbSource, OrientedBox, SceneObject};
 pub use object_type::{NUM_OBJECT_TYPES, ObjectType, UnknownObjectType};

@@ -277,7 +277,8 @@ impl Scene {
 ///
 /// # Errors
 /// The `.npy` errors, [`Error::NpyShape`] unless the array is (K, 2) with K ≥ 1, and
-/// [`Error::BadPoint`] for a non-finite point or one more than 1 cm off the grid.
+/// [`Error::BadPoint`] for a non-finite point, one more than 1 cm off the grid, a repeated
+/// point, or points spread over more than [`crate::MAX_GRID_CELLS`] grid cells.
 pub fn load_layout(path: &Path, step: f32) -> Result<Vec<GridPoint>> {
     let a = npy::read_2d(path)?;
     layout_points(&a, path, step)
@@ -288,25 +289,27 @@ pub fn load_layout(path: &Path, step: f32) -> Result<Vec<GridPoint>> {
 /// # Errors
 /// As [`load_layout`].
 pub fn layout_points(a: &npy::Array2, path: &Path, step: f32) -> Result<Vec<GridPoint>> {
-    if a.cols != 2 || a.rows == 0 {
+    if a.cols != 2 || a.rows == 0 || a.data.len() != a.rows * 2 {
         return Err(Error::NpyShape {
             path: path.to_owned(),
             shape: vec![a.rows, a.cols],
         });
     }
     let step = f64::from(step);
-    a.data
+    let bad_at = |index: usize, reason: &str| Error::BadPoint {
+        path: path.to_owned(),
+        index,
+        x: a.data[2 * index],
+        z: a.data[2 * index + 1],
+        reason: reason.to_owned(),
+    };
+    let points = a
+        .data
         .chunks_exact(2)
         .enumerate()
         .map(|(index, xz)| {
             let (x, z) = (xz[0], xz[1]);
-            let bad = |reason: &str| Error::BadPoint {
-                path: path.to_owned(),
-                index,
-                x,
-                z,
-                reason: reason.to_owned(),
-            };
+            let bad = |reason: &str| bad_at(index, reason);
             if !(x.is_finite() && z.is_finite()) {
                 return Err(bad("not a finite number"));
             }
@@ -322,7 +325,41 @@ pub fn layout_points(a: &npy::Array2, path: &Path, step: f32) -> Result<Vec<Grid
                 z: gz as i32,
             })
         })
-        .collect()
+        .collect::<Result<Vec<_>>>()?;
+    // What `Grid::new` would refuse, reported here with the file and the point.
+    let mut first = HashMap::with_capacity(points.len());
+    for (i, p) in points.iter().enumerate() {
+        if let Some(j) = first.insert(*p, i) {
+            return Err(bad_at(i, &format!("repeats point {j}")));
+        }
+    }
+    let (lo_x, hi_x, lo_z, hi_z) = points.iter().fold(
+        (i64::MAX, i64::MIN, i64::MAX, i64::MIN),
+        |(a, b, c, d), p| {
+            let (x, z) = (i64::from(p.x), i64::from(p.z));
+            (a.min(x), b.max(x), c.min(z), d.max(z))
+        },
+    );
+    let cells = (hi_x - lo_x + 1).saturating_mul(hi_z - lo_z + 1);
+    if cells > crate::MAX_GRID_CELLS as i64 {
+        // Name the point farthest from the first one.
+        let p0 = points[0];
+        let far = points
+            .iter()
+            .enumerate()
+            .max_by_key(|(_, p)| {
+                (i64::from(p.x) - i64::from(p0.x)).abs() + (i64::from(p.z) - i64::from(p0.z)).abs()
+            })
+            .map_or(0, |(i, _)| i);
+        return Err(bad_at(
+            far,
+            &format!(
+                "the points span {cells} cells of the grid, more than {}",
+                crate::MAX_GRID_CELLS
+            ),
+        ));
+    }
+    Ok(points)
 }
 
 /// Reads an AI2-THOR `metadata["objects"]` dump: a JSON list of object dicts, or an
@@ -608,6 +645,9 @@ fn solve_yawed_size(aabb: &Aabb, yaw_deg: f32) -> Option<Vector3<f32>> {
 /// Parent indices become `parentReceptacles` objectIds; simulator oriented boxes become
 /// `objectOrientedBoundingBox.cornerPoints` (other oriented boxes are derived data and are
 /// rebuilt on load).
+///
+/// # Panics
+/// When a parent index is not an index into `objects`.
 pub fn objects_to_json(objects: &[SceneObject]) -> Value {
     let v3 = |v: &Vector3<f32>| serde_json::json!({"x": v.x, "y": v.y, "z": v.z});
     let list = objects
@@ -986,6 +1026,58 @@ mod tests {
             layout_points(&wide, p(), 0.25),
             Err(Error::NpyShape { .. })
         ));
+    }
+
+    #[test]
+    fn repeated_and_far_flung_layout_points_name_the_file_and_point() {
+        let twice = npy::Array2 {
+            rows: 3,
+            cols: 2,
+            data: vec![0.0, 0.0, 0.25, 0.0, 0.0, 0.0],
+        };
+        let err = layout_points(&twice, Path::new("x-layout.npy"), 0.25).unwrap_err();
+        assert!(
+            matches!(err, Error::BadPoint { index: 2, ref reason, .. } if reason.contains("repeats point 0")),
+            "{err}"
+        );
+        assert!(err.to_string().contains("x-layout.npy"));
+        let far = npy::Array2 {
+            rows: 3,
+            cols: 2,
+            data: vec![0.0, 0.0, 0.25, 0.0, 200_000.0, -200_000.0],
+        };
+        let err = layout_points(&far, Path::new("x-layout.npy"), 0.25).unwrap_err();
+        assert!(
+            matches!(err, Error::BadPoint { index: 2, ref reason, .. } if reason.contains("cells")),
+            "{err}"
+        );
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { cases: 64, ..Default::default() })]
+        /// Grid points written as an ALFRED-style `(K, 2)` float64 layout in metres load back
+        /// as the same points in the same order, through the file.
+        #[test]
+        fn layouts_round_trip_through_npy_files(
+            cells in proptest::collection::btree_set((-40i32..40, -40i32..40), 1..60),
+            shuffle in proptest::collection::vec(proptest::prelude::any::<usize>(), 60),
+        ) {
+            let mut pts: Vec<GridPoint> = cells.into_iter().map(|(x, z)| GridPoint { x, z }).collect();
+            for (i, s) in shuffle.iter().enumerate().take(pts.len()) {
+                let j = s % pts.len();
+                pts.swap(i, j);
+            }
+            let data: Vec<f64> = pts.iter().flat_map(|p| [f64::from(p.x) * 0.25, f64::from(p.z) * 0.25]).collect();
+            let dir = tempfile::tempdir().unwrap();
+            let path = dir.path().join("Mine-layout.npy");
+            std::fs::write(&path, npy::encode_2d(pts.len(), 2, &data)).unwrap();
+            let back = load_layout(&path, 0.25).unwrap();
+            proptest::prop_assert_eq!(&back, &pts);
+            let g = Grid::new(0.25, back).unwrap();
+            for (i, p) in pts.iter().enumerate() {
+                proptest::prop_assert_eq!(g.index_of(p.x, p.z), Some(i));
+            }
+        }
     }
 
     fn arb_object(i: usize) -> impl proptest::strategy::Strategy<Value = SceneObject> {

@@ -332,7 +332,11 @@ pub struct GridPoint {
 }
 
 /// The reachable points of a scene on a regular grid, with O(1) lookup.
+///
+/// Deserializing checks the data as [`Grid::new`] does (and that the stored lookup table is
+/// the one the points give), so a hand-edited file cannot break the lookup's invariants.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "GridData")]
 pub struct Grid {
     step: f32,
     points: Vec<GridPoint>,
@@ -346,12 +350,44 @@ pub struct Grid {
 
 const NO_POINT: u32 = u32::MAX;
 
+/// The most cells (reachable or not) the bounding rectangle of a [`Grid`] may span: 4096 × 4096,
+/// a square kilometre at 0.25 m, so a stray point cannot make the lookup table huge.
+pub const MAX_GRID_CELLS: usize = 1 << 24;
+
+/// The serialized form of a [`Grid`], checked on the way in.
+#[derive(Deserialize)]
+struct GridData {
+    step: f32,
+    points: Vec<GridPoint>,
+    min_x: i32,
+    min_z: i32,
+    width: usize,
+    depth: usize,
+    cells: Vec<u32>,
+}
+
+impl TryFrom<GridData> for Grid {
+    type Error = Error;
+    fn try_from(d: GridData) -> Result<Self> {
+        let g = Grid::new(d.step, d.points)?;
+        if (g.min_x, g.min_z, g.width, g.depth) != (d.min_x, d.min_z, d.width, d.depth)
+            || g.cells != d.cells
+        {
+            return Err(Error::Config(
+                "the grid's lookup table does not match its points".into(),
+            ));
+        }
+        Ok(g)
+    }
+}
+
 impl Grid {
     /// A grid from reachable points (kept in the given order: point indices are positions in
     /// `points`).
     ///
     /// # Errors
-    /// [`Error::Config`] when `points` is empty, a point repeats, or `step` is not positive.
+    /// [`Error::Config`] when `points` is empty, a point repeats, `step` is not positive, or
+    /// the points' bounding rectangle spans more than [`MAX_GRID_CELLS`] cells.
     pub fn new(step: f32, points: Vec<GridPoint>) -> Result<Self> {
         if !(step.is_finite() && step > 0.0) {
             return Err(Error::Config(format!(
@@ -368,8 +404,16 @@ impl Grid {
             min_z = min_z.min(p.z);
             max_z = max_z.max(p.z);
         }
-        let width = (max_x - min_x + 1) as usize;
-        let depth = (max_z - min_z + 1) as usize;
+        // In i64: the extent of two far-apart i32 points overflows i32.
+        let width = (i64::from(max_x) - i64::from(min_x) + 1) as u64;
+        let depth = (i64::from(max_z) - i64::from(min_z) + 1) as u64;
+        if width.saturating_mul(depth) > MAX_GRID_CELLS as u64 {
+            return Err(Error::Config(format!(
+                "grid points span {width} × {depth} cells, more than {MAX_GRID_CELLS} (a point \
+                 far from the others?)"
+            )));
+        }
+        let (width, depth) = (width as usize, depth as usize);
         let mut cells = vec![NO_POINT; width * depth];
         for (i, p) in points.iter().enumerate() {
             let c = (p.z - min_z) as usize * width + (p.x - min_x) as usize;
@@ -678,6 +722,46 @@ mod tests {
         );
     }
 
+    #[test]
+    fn far_apart_points_are_refused_instead_of_allocating() {
+        let far = vec![
+            GridPoint { x: i32::MIN, z: 0 },
+            GridPoint { x: i32::MAX, z: 0 },
+        ];
+        let err = Grid::new(0.25, far).unwrap_err();
+        assert!(err.to_string().contains("cells"), "{err}");
+        let wide = vec![GridPoint { x: 0, z: 0 }, GridPoint { x: 5000, z: 5000 }];
+        assert!(Grid::new(0.25, wide).is_err());
+        let ok = vec![GridPoint { x: 0, z: 0 }, GridPoint { x: 4095, z: 4095 }];
+        assert_eq!(Grid::new(0.25, ok).unwrap().len(), 2);
+    }
+
+    #[test]
+    fn grids_deserialize_only_when_consistent() {
+        let g = Grid::new(
+            0.25,
+            vec![GridPoint { x: 2, z: -1 }, GridPoint { x: 0, z: 3 }],
+        )
+        .unwrap();
+        let json = serde_json::to_value(&g).unwrap();
+        let back: Grid = serde_json::from_value(json.clone()).unwrap();
+        assert_eq!(back, g);
+        assert_eq!(back.index_of(0, 3), Some(1));
+        // A tampered lookup table, a repeated point, or a bad step are errors, not panics later.
+        let mut cells = json.clone();
+        cells["cells"][0] = serde_json::json!(7);
+        assert!(serde_json::from_value::<Grid>(cells).is_err());
+        let mut width = json.clone();
+        width["width"] = serde_json::json!(1000);
+        assert!(serde_json::from_value::<Grid>(width).is_err());
+        let mut twice = json.clone();
+        twice["points"][1] = twice["points"][0].clone();
+        assert!(serde_json::from_value::<Grid>(twice).is_err());
+        let mut step = json;
+        step["step"] = serde_json::json!(-1.0);
+        assert!(serde_json::from_value::<Grid>(step).is_err());
+    }
+
     fn arb_action() -> impl Strategy<Value = Action> {
         (0usize..NUM_ACTIONS).prop_map(|i| Action::from_index(i).unwrap())
     }
@@ -704,6 +788,43 @@ mod tests {
             let down = step(&g, &cfg, &s0, Action::LookDown);
             prop_assert!(down.success);
             prop_assert_eq!(step(&g, &cfg, &down.state, Action::LookUp).state, s0);
+        }
+
+        /// With any configured horizon set: LookUp∘LookDown and LookDown∘LookUp are the
+        /// identity wherever the first action succeeds, and each fails exactly at its end of
+        /// the list.
+        #[test]
+        fn look_actions_invert_each_other_for_any_horizon_set(
+            set in proptest::collection::btree_set(-6i32..=6, 1..6),
+            pick in any::<prop::sample::Index>(),
+            r in 0u32..8,
+        ) {
+            let horizons: Vec<i32> = set.into_iter().map(|h| h * 15).collect();
+            let cfg = NavConfig { horizons: horizons.clone(), ..NavConfig::default() };
+            cfg.validate().unwrap();
+            let g = square(2);
+            let i = pick.index(horizons.len());
+            let s0 = st(1, 0, r, horizons[i]);
+            let down = step(&g, &cfg, &s0, Action::LookDown);
+            prop_assert_eq!(down.success, i + 1 < horizons.len());
+            if down.success {
+                prop_assert_eq!(down.state.horizon, horizons[i + 1]);
+                prop_assert_eq!(step(&g, &cfg, &down.state, Action::LookUp).state, s0);
+            } else {
+                prop_assert_eq!(down.state, s0);
+            }
+            let up = step(&g, &cfg, &s0, Action::LookUp);
+            prop_assert_eq!(up.success, i > 0);
+            if up.success {
+                prop_assert_eq!(up.state.horizon, horizons[i - 1]);
+                prop_assert_eq!(step(&g, &cfg, &up.state, Action::LookDown).state, s0);
+            } else {
+                prop_assert_eq!(up.state, s0);
+            }
+            // A horizon outside the set can neither look up nor down.
+            let odd = st(1, 0, r, 7);
+            prop_assert!(!step(&g, &cfg, &odd, Action::LookUp).success);
+            prop_assert!(!step(&g, &cfg, &odd, Action::LookDown).success);
         }
 
         #[test]

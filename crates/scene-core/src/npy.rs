@@ -83,11 +83,12 @@ pub fn parse_2d(bytes: &[u8], path: &Path) -> Result<Array2> {
     }
     let (rows, cols) = (shape[0], shape[1]);
     let body = &bytes[start + header_len..];
-    let n = rows * cols;
-    if body.len() != n * width {
+    let Some(n_bytes) = rows.checked_mul(cols).and_then(|n| n.checked_mul(width)) else {
+        return Err(bad(&format!("shape ({rows}, {cols}) is too large")));
+    };
+    if body.len() != n_bytes {
         return Err(bad(&format!(
-            "expected {} data bytes for shape ({rows}, {cols}), found {}",
-            n * width,
+            "expected {n_bytes} data bytes for shape ({rows}, {cols}), found {}",
             body.len()
         )));
     }
@@ -116,6 +117,9 @@ pub fn read_2d(path: &Path) -> Result<Array2> {
 }
 
 /// Encodes a 2-D f64 array as `.npy` version 1.0 bytes (used by tests and tools).
+///
+/// # Panics
+/// When `data.len() != rows * cols`.
 pub fn encode_2d(rows: usize, cols: usize, data: &[f64]) -> Vec<u8> {
     assert_eq!(rows * cols, data.len(), "data length must match the shape");
     let mut header =
@@ -218,5 +222,24 @@ mod tests {
             parse_2d(b"not numpy", p()),
             Err(Error::Npy { .. })
         ));
+        // A shape whose byte count overflows is an error, not an overflow.
+        let b = raw("<f8", "(4294967296, 4294967296)", &[0; 16]);
+        assert!(
+            matches!(parse_2d(&b, p()), Err(Error::Npy { ref reason, .. }) if reason.contains("too large"))
+        );
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn encoding_then_parsing_round_trips(
+            rows in 0usize..20,
+            cols in 0usize..5,
+            seed in proptest::collection::vec(-1e6f64..1e6, 100),
+        ) {
+            let data: Vec<f64> = (0..rows * cols).map(|i| seed[i % seed.len()]).collect();
+            let a = parse_2d(&encode_2d(rows, cols, &data), p()).unwrap();
+            proptest::prop_assert_eq!((a.rows, a.cols), (rows, cols));
+            proptest::prop_assert_eq!(a.data, data);
+        }
     }
 }

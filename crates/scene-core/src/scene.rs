@@ -27,6 +27,10 @@ pub struct Scene {
 
 impl Scene {
     /// The floor's axis-aligned box.
+    ///
+    /// # Panics
+    /// When [`Scene::floor`] is not an index of [`Scene::objects`] (never for a scene made by
+    /// the loader or [`Scene::from_parts`]).
     pub fn floor_box(&self) -> &Aabb {
         &self.objects[self.floor].aabb
     }

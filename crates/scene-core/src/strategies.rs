@@ -15,6 +15,9 @@ pub fn arb_action() -> impl Strategy<Value = Action> {
 }
 
 /// A random grid of 1 to `max_points` cells inside a `side` × `side` square.
+///
+/// # Panics
+/// When a drawn grid is invalid: `side` above 4096 (more than [`crate::MAX_GRID_CELLS`]).
 pub fn arb_grid(side: i32, max_points: usize) -> impl Strategy<Value = Grid> {
     proptest::collection::btree_set((0..side, 0..side), 1..=max_points).prop_map(|cells| {
         Grid::new(
