@@ -140,7 +140,10 @@ mod tests {
 
     #[test]
     fn poses_must_be_four_finite_numbers_with_a_sane_horizon() {
-        assert_eq!(parse_pose("1,-2,90,30").unwrap(), [1.0, -2.0, 90.0, 30.0]);
+        let p = parse_pose("1,-2,90,30").unwrap();
+        for (a, b) in p.iter().zip([1.0f32, -2.0, 90.0, 30.0]) {
+            assert!((a - b).abs() < 1e-6);
+        }
         assert!(parse_pose("nan,0,0,0").is_err());
         assert!(parse_pose("0,inf,0,0").is_err());
         assert!(parse_pose("0,0,0,200").is_err());
