@@ -1,3 +1,10 @@
 //! objnav's integration tests: one binary over the real iTHOR data.
+#![allow(
+    clippy::unwrap_used,
+    reason = "test helpers may panic: a failed setup is a failed test"
+)]
 
+mod golden;
+mod pipeline;
 mod scenes;
+mod training;

@@ -29,3 +29,29 @@ pub fn all_scenes() -> &'static [Scene] {
             .collect()
     })
 }
+
+/// FloorPlan1 prepared at 64 px into `dir`, with the run configuration that matches it.
+///
+/// # Panics
+/// When the scene cannot be prepared.
+pub fn small_world(dir: &std::path::Path) -> (trainer::config::RunConfig, trainer::env::World) {
+    world_of(dir, "FloorPlan1")
+}
+
+/// One training scene prepared at 64 px into `dir`, with the run configuration that matches
+/// it.
+///
+/// # Panics
+/// When the scene cannot be prepared.
+pub fn world_of(
+    dir: &std::path::Path,
+    scene: &str,
+) -> (trainer::config::RunConfig, trainer::env::World) {
+    let mut cfg = trainer::config::RunConfig::default();
+    cfg.perception.resolution = 64;
+    cfg.scenes.prepared_dir = dir.to_owned();
+    cfg.scenes.train = vec![scene.parse().expect("a scene name")];
+    let world = trainer::world::load_world(&cfg, data(), &cfg.scenes.train, false)
+        .expect("FloorPlan1 prepares");
+    (cfg, world)
+}

@@ -5,20 +5,29 @@
 //! objnav scene show FloorPlan201 --png map.png    draw a room from above
 //! objnav render FloorPlan1 --pose=-1,1,270,30     depth and instance PNGs of a pose
 //! objnav prepare --resolution 128                 render and store every state
+//! objnav train --model mjolnir-o --reward depth --out runs/x
+//! objnav eval runs/x                               SR, SPL, L>=5 on the test episodes
 //! ```
 //!
 //! Every command finds the iTHOR data through `--data-dir`, then `OBJNAV_DATA_DIR`, then a
 //! `shared/data` folder beside the working directory or one of its ancestors.
 
 use std::io::Write as _;
+
+/// mimalloc halves burn's update time against glibc's allocator (burn.md §3c).
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 use std::path::PathBuf;
 
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 use scene_core::{AgentState, DataDir, NavConfig, Rotation, SceneId, Split};
 
+mod cmd_episodes;
+mod cmd_eval;
 mod cmd_prepare;
 mod cmd_render;
+mod cmd_train;
 mod map;
 
 #[derive(Parser)]
@@ -56,6 +65,12 @@ enum Command {
     Render(cmd_render::Args),
     /// Render every state of the chosen scenes once and store the observations.
     Prepare(cmd_prepare::Args),
+    /// Train a model with A3C.
+    Train(cmd_train::Args),
+    /// Evaluate trained runs: SR and SPL, all episodes and L >= 5, per room type.
+    Eval(cmd_eval::Args),
+    /// Write a fixed, seeded episode file.
+    Episodes(cmd_episodes::Args),
 }
 
 #[derive(Subcommand)]
@@ -112,6 +127,9 @@ fn main() -> anyhow::Result<()> {
         Command::Scenes { split, json } => scenes(&data, split, json),
         Command::Render(args) => cmd_render::run(args, &data),
         Command::Prepare(args) => cmd_prepare::run(args, &data),
+        Command::Train(args) => cmd_train::run(args, &data),
+        Command::Eval(args) => cmd_eval::run(args, &data),
+        Command::Episodes(args) => cmd_episodes::run(args, &data),
         Command::Scene {
             command: SceneCommand::Show { scene, png, pose },
         } => {

@@ -313,7 +313,7 @@ impl NavEnv {
         };
         let terms = reward.step(&mut self.memory, &ctx);
         self.reward_total += terms.total();
-        self.terms_total = self.terms_total + terms;
+        self.terms_total += terms;
         self.done = done;
         self.success = success;
         StepOutcome {

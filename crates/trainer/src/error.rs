@@ -21,9 +21,27 @@ pub enum Error {
     /// The configuration is invalid.
     #[error("invalid configuration: {0}")]
     Config(String),
+    /// A checkpoint is missing, broken or does not match the run.
+    #[error("checkpoint: {0}")]
+    Checkpoint(String),
+    /// A loss or gradient became NaN or infinite; the last good checkpoint is kept.
+    #[error("training diverged: {0}; the last good checkpoint is kept")]
+    Diverged(String),
+    /// A worker thread failed.
+    #[error("worker: {0}")]
+    Worker(String),
     /// A scene failed to load.
     #[error(transparent)]
     Scene(#[from] scene_core::Error),
+    /// Perception failed (preparing or reading a scene).
+    #[error(transparent)]
+    Perception(#[from] perception::Error),
+    /// The reward or its prior is misconfigured.
+    #[error(transparent)]
+    Reward(#[from] reward_shaping::Error),
+    /// A model, its priors or a checkpoint failed.
+    #[error(transparent)]
+    Agents(#[from] agents::Error),
 }
 
 /// `Result` with this crate's [`Error`].

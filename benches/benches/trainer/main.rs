@@ -1,0 +1,109 @@
+//! trainer benches: the environment step, and end-to-end A3C training (environment, encoder,
+//! network, loss, backward, shared Adam) in env-steps per second, per model, preset and number
+//! of workers.
+#![allow(
+    missing_docs,
+    reason = "criterion's macros generate undocumented items"
+)]
+
+use std::hint::black_box;
+use std::sync::Arc;
+use std::time::Duration;
+
+use agents::{ModelKind, Preset};
+use benches::data_dir;
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use reward_shaping::{RelationPrior, RewardConfig};
+use scene_core::{Action, ObjectType};
+use trainer::config::RunConfig;
+use trainer::env::NavEnv;
+use trainer::world::load_world;
+
+/// Prepared scenes for the benches live here (built on the first run, reused afterwards).
+fn prepared_dir() -> std::path::PathBuf {
+    std::env::temp_dir().join("objnav-bench-prepared")
+}
+
+fn config() -> RunConfig {
+    let mut cfg = RunConfig::default();
+    cfg.perception.resolution = 64;
+    cfg.scenes.prepared_dir = prepared_dir();
+    cfg.scenes.train = vec![
+        "FloorPlan1".parse().expect("scene"),
+        "FloorPlan201".parse().expect("scene"),
+    ];
+    cfg.train.progress = false;
+    cfg.train.log_every = 1_000_000;
+    cfg.train.checkpoint_every = 1_000_000;
+    cfg
+}
+
+fn env_step(c: &mut Criterion) {
+    let data = data_dir();
+    let cfg = config();
+    let world = load_world(&cfg, &data, &cfg.scenes.train, false).expect("prepared scenes");
+    let prior = Arc::new(
+        RelationPrior::load_train_split(&data, cfg.scenes.split, &Default::default())
+            .expect("prior"),
+    );
+    let mut g = c.benchmark_group("env");
+    g.throughput(Throughput::Elements(1));
+    for kind in ["binary", "depth"] {
+        let reward = serde_json::from_value::<RewardConfig>(serde_json::json!({ "kind": kind }))
+            .expect("config")
+            .build(&prior)
+            .expect("reward");
+        let mut env = NavEnv::new(&world, &reward);
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let task = &world.tasks()[0];
+        let start = task.graph.state(scene_core::StateId(0));
+        env.reset(&world, &reward, 0, start, ObjectType::Toaster, u32::MAX);
+        g.bench_function(format!("step/{kind}"), |b| {
+            b.iter(|| {
+                // Moves and turns only, so the episode never ends.
+                let a = Action::ALL[rng.random_range(0..5)];
+                black_box(env.step(&world, &reward, a))
+            })
+        });
+    }
+    g.finish();
+}
+
+fn training(c: &mut Criterion) {
+    let data = data_dir();
+    let mut g = c.benchmark_group("train");
+    g.sample_size(10);
+    g.measurement_time(Duration::from_secs(10));
+    g.throughput(Throughput::Elements(1));
+    for preset in [Preset::Compact, Preset::Paper] {
+        for kind in ModelKind::ALL {
+            for workers in [1usize, 2] {
+                let mut cfg = config();
+                cfg.model.kind = kind;
+                cfg.model.preset = preset;
+                cfg.a3c.workers = workers;
+                cfg.a3c.envs_per_worker = if preset == Preset::Compact { 8 } else { 1 };
+                cfg.a3c.rollout = if preset == Preset::Compact { 20 } else { 50 };
+                cfg.train.episodes = if preset == Preset::Compact { 400 } else { 20 };
+                let name = format!("{kind}/{preset}/b{}/w{workers}", cfg.a3c.envs_per_worker);
+                // One iteration is one environment step: each sample trains a fresh run and
+                // scales the time of its training loop to the requested number of steps.
+                g.bench_function(name, |b| {
+                    b.iter_custom(|iters| {
+                        let out = tempfile::tempdir().expect("a temporary run folder");
+                        let report =
+                            trainer::train::train(&cfg, &data, out.path()).expect("training runs");
+                        let per_step = report.train_seconds / report.frames.max(1) as f64;
+                        Duration::from_secs_f64(per_step * iters as f64)
+                    })
+                });
+            }
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, env_step, training);
+criterion_main!(benches);

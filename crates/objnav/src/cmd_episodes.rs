@@ -1,0 +1,84 @@
+//! `objnav episodes`: writes a fixed, seeded episode set (the evaluation protocol's, or one over
+//! any scenes) as the JSON episode file that `objnav eval --episodes` reads.
+
+use std::io::Write as _;
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+use reward_shaping::TargetSet;
+use scene_core::{DataDir, SceneId, Split, SplitPart};
+use trainer::config::RunConfig;
+use trainer::episodes::generate;
+use trainer::world::load_world;
+
+/// Arguments of `objnav episodes`.
+#[derive(Debug, clap::Args)]
+pub(crate) struct Args {
+    /// The split.
+    #[arg(long, default_value = "paper")]
+    split: Split,
+    /// The part of the split: train, val or test.
+    #[arg(long, default_value = "test")]
+    part: SplitPart,
+    /// Only these scenes (they must belong to the part).
+    #[arg(long, num_args = 1..)]
+    scenes: Vec<SceneId>,
+    /// Episodes per room type.
+    #[arg(long, default_value_t = 250)]
+    per_room: usize,
+    /// Seed.
+    #[arg(long, default_value_t = 10)]
+    seed: u64,
+    /// Target set: paper or savn.
+    #[arg(long, default_value = "paper")]
+    targets: String,
+    /// Frame resolution used to decide visibility (as in the runs that will be evaluated).
+    #[arg(long, default_value_t = 300)]
+    resolution: u32,
+    /// Folder of the prepared-scene files.
+    #[arg(long, default_value = "prepared")]
+    prepared: PathBuf,
+    /// The episode file to write.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// Runs `objnav episodes`.
+pub(crate) fn run(args: Args, data: &DataDir) -> anyhow::Result<()> {
+    let targets: TargetSet = serde_json::from_value(serde_json::json!(args.targets))
+        .with_context(|| format!("--targets {} (expected paper or savn)", args.targets))?;
+    let scenes: Vec<SceneId> = if args.scenes.is_empty() {
+        args.split.scenes(args.part, None)
+    } else {
+        for s in &args.scenes {
+            anyhow::ensure!(
+                args.split.part_of(*s) == args.part,
+                "{s} is not a {} scene of the {} split",
+                args.part,
+                args.split
+            );
+        }
+        args.scenes.clone()
+    };
+    let mut cfg = RunConfig::default();
+    cfg.perception.resolution = args.resolution;
+    cfg.scenes.prepared_dir = args.prepared.clone();
+    let world = load_world(&cfg, data, &scenes, true)?;
+    let t = |room| targets.targets(room);
+    let set = generate(
+        world.tasks(),
+        &t,
+        args.split,
+        args.part,
+        args.per_room,
+        args.seed,
+    )?;
+    set.save(&args.out)?;
+    writeln!(
+        std::io::stdout(),
+        "wrote {} episodes to {}",
+        set.episodes.len(),
+        args.out.display()
+    )?;
+    Ok(())
+}

@@ -1,0 +1,275 @@
+//! Run checkpoints: the model (agents' burnpack + JSON sidecar), the optimiser state and the
+//! trainer's counters, written atomically.
+//!
+//! ```text
+//! RUN/checkpoints/ep-000020000/{model.bpk, model.json, optimizer.bpk, state.json}
+//! RUN/checkpoints/latest.json      {"dir": "ep-000020000", ...}
+//! ```
+//!
+//! A checkpoint folder is written under a temporary name and renamed when complete; then
+//! `latest.json` is replaced atomically. A killed run therefore always leaves a complete
+//! checkpoint behind, and `--resume` continues from it. The two most recent checkpoints are kept.
+
+use std::path::{Path, PathBuf};
+
+use agents::AnyModel;
+use agents::burn::optim::ModuleOptimizer;
+use agents::burn::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::config::RunConfig;
+use crate::io::write_atomic;
+use crate::{Error, Result};
+
+/// The trainer's counters, saved with each checkpoint.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct TrainState {
+    /// Episodes trained.
+    pub episodes: u64,
+    /// Environment steps.
+    pub frames: u64,
+    /// Gradient updates.
+    pub updates: u64,
+    /// How often the run was resumed.
+    pub resumes: u64,
+    /// Success rate of the last logging window.
+    pub recent_success: f64,
+}
+
+/// Where the latest checkpoint is.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Latest {
+    /// Folder name inside `checkpoints/`.
+    pub dir: String,
+    /// Its counters.
+    pub state: TrainState,
+}
+
+/// A checkpoint found on disk.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Found {
+    /// The checkpoint folder.
+    pub dir: PathBuf,
+    /// Its counters.
+    pub state: TrainState,
+}
+
+impl Found {
+    /// The model path (without extension) for `agents::checkpoint`.
+    pub fn model(&self) -> PathBuf {
+        self.dir.join("model")
+    }
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
+    move |source| Error::Io {
+        path: path.to_owned(),
+        source,
+    }
+}
+
+/// Writes a checkpoint of `model` and `opt` into `run/checkpoints/` and returns its folder.
+///
+/// # Errors
+/// [`Error::Io`] and [`Error::Checkpoint`].
+pub fn save(
+    run: &Path,
+    model: &AnyModel,
+    opt: &ModuleOptimizer,
+    state: &TrainState,
+) -> Result<PathBuf> {
+    let root = run.join("checkpoints");
+    let name = format!("ep-{:09}", state.episodes);
+    let tmp = root.join(format!(".{name}.tmp"));
+    let dir = root.join(&name);
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp).map_err(io(&tmp))?;
+    }
+    std::fs::create_dir_all(&tmp).map_err(io(&tmp))?;
+    agents::checkpoint::save(model, &tmp.join("model"))?;
+    let opt_path = tmp.join("optimizer.bpk");
+    opt.save(&opt_path)
+        .map_err(|e| Error::Checkpoint(format!("{}: {e}", opt_path.display())))?;
+    let state_json = serde_json::to_string_pretty(state).expect("state serialises");
+    write_atomic(&tmp.join("state.json"), state_json.as_bytes())?;
+    if dir.exists() {
+        std::fs::remove_dir_all(&dir).map_err(io(&dir))?;
+    }
+    std::fs::rename(&tmp, &dir).map_err(io(&dir))?;
+    let latest = Latest {
+        dir: name.clone(),
+        state: *state,
+    };
+    write_atomic(
+        &root.join("latest.json"),
+        serde_json::to_string_pretty(&latest)
+            .expect("serialises")
+            .as_bytes(),
+    )?;
+    // Keep the two most recent checkpoints.
+    let mut old: Vec<PathBuf> = std::fs::read_dir(&root)
+        .map_err(io(&root))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.is_dir()
+                && p.file_name()
+                    .and_then(|n| n.to_str())
+                    .is_some_and(|n| n.starts_with("ep-") && n != name)
+        })
+        .collect();
+    old.sort();
+    let keep = 1;
+    if old.len() > keep {
+        for p in &old[..old.len() - keep] {
+            std::fs::remove_dir_all(p).map_err(io(p))?;
+        }
+    }
+    Ok(dir)
+}
+
+/// The latest checkpoint of run `run`, if any.
+///
+/// # Errors
+/// [`Error::Checkpoint`] when `latest.json` exists but is unreadable or names a missing folder.
+pub fn latest(run: &Path) -> Result<Option<Found>> {
+    let path = run.join("checkpoints").join("latest.json");
+    if !path.exists() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+    let l: Latest = serde_json::from_str(&text)
+        .map_err(|e| Error::Checkpoint(format!("{}: {e}", path.display())))?;
+    let dir = run.join("checkpoints").join(&l.dir);
+    if !dir.is_dir() {
+        return Err(Error::Checkpoint(format!(
+            "{} names {}, which does not exist",
+            path.display(),
+            dir.display()
+        )));
+    }
+    Ok(Some(Found {
+        dir,
+        state: l.state,
+    }))
+}
+
+/// Loads a checkpoint's model (onto `device`), optimiser and counters.
+///
+/// # Errors
+/// [`Error::Checkpoint`] when the model does not match the run's configuration, or a file is
+/// missing or broken.
+pub fn load(
+    found: &Found,
+    device: &Device,
+    cfg: &RunConfig,
+) -> Result<(AnyModel, ModuleOptimizer, TrainState)> {
+    let (model, meta) = agents::checkpoint::load_kind(&found.model(), cfg.model.kind, device)?;
+    if meta.config != cfg.model_config() {
+        return Err(Error::Checkpoint(format!(
+            "{}: the model's configuration differs from the run's",
+            found.dir.display()
+        )));
+    }
+    let opt_path = found.dir.join("optimizer.bpk");
+    let opt = crate::train::adam_for(cfg)
+        .load(&opt_path)
+        .map_err(|e| Error::Checkpoint(format!("{}: {e}", opt_path.display())))?;
+    Ok((model, opt, found.state))
+}
+
+#[cfg(test)]
+mod tests {
+    use agents::burn::optim::GradientsParams;
+    use agents::{ActorCritic, AnyConfig, Inputs, ModelKind, Preset};
+
+    use super::*;
+
+    /// A checkpoint round trip keeps the parameter ids, so the optimiser's per-parameter state
+    /// (keyed by id) still applies after `--resume`.
+    #[test]
+    fn round_trip_keeps_parameter_ids_and_optimizer_state() {
+        let dev = Device::flex().autodiff();
+        let cfg = RunConfig::default();
+        let model = AnyConfig::preset(ModelKind::A3c, Preset::Compact).init_without_priors(&dev);
+        // One optimiser step so that Adam has state.
+        let inputs = Inputs::zeros(model.info().layout, 1);
+        let out = model.forward(&inputs, model.initial_state(1));
+        let loss = out.value.sum() + out.logits.sum();
+        let grads = GradientsParams::from_grads(loss.backward(), &model);
+        let mut opt = crate::train::adam_for(&cfg);
+        let model = opt.step(1e-3, model, grads);
+        let dir = tempfile::tempdir().unwrap();
+        let state = TrainState {
+            episodes: 7,
+            ..TrainState::default()
+        };
+        let mut cfg = cfg;
+        cfg.model.kind = ModelKind::A3c;
+        cfg.train.seed = 1;
+        let saved = save(dir.path(), &model, &opt, &state).unwrap();
+        let found = latest(dir.path()).unwrap().unwrap();
+        assert_eq!(found.dir, saved);
+        assert_eq!(found.state.episodes, 7);
+        let (loaded, opt2, st) = load(&found, &dev, &cfg).unwrap();
+        let loaded: AnyModel = loaded;
+        assert_eq!(st, state);
+        let ids = |m: &AnyModel| {
+            agents::parameters(m)
+                .into_iter()
+                .map(|p| p.id)
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(
+            ids(&loaded),
+            ids(&model),
+            "parameter ids survive the round trip"
+        );
+        // The loaded optimiser continues where the saved one stopped: the same gradients
+        // give the same next parameters (a fresh Adam would not, because of its bias
+        // correction and moments).
+        let step = |m: AnyModel, o: &mut ModuleOptimizer| {
+            let out = m.forward(&inputs, m.initial_state(1));
+            let loss = out.value.sum() + out.logits.sum();
+            let grads = GradientsParams::from_grads(loss.backward(), &m);
+            o.step(1e-3, m, grads)
+        };
+        let mut opt = opt;
+        let mut opt2 = opt2;
+        let a = step(model.clone(), &mut opt);
+        let b = step(loaded.clone(), &mut opt2);
+        let mut fresh = crate::train::adam_for(&cfg);
+        let c = step(loaded.clone(), &mut fresh);
+        let flat = |m: &AnyModel| -> Vec<f32> {
+            let out = m.forward(&Inputs::zeros(m.info().layout, 1), m.initial_state(1));
+            agents::to_vec(out.logits)
+        };
+        let (fa, fb, fc) = (flat(&a), flat(&b), flat(&c));
+        for (x, y) in fa.iter().zip(&fb) {
+            approx::assert_relative_eq!(x, y, epsilon = 1e-6);
+        }
+        assert!(
+            fa.iter().zip(&fc).any(|(x, y)| (x - y).abs() > 1e-7),
+            "a fresh optimiser differs"
+        );
+        // A second save keeps only the newest two checkpoints' worth (the current and one older).
+        for e in [8, 9, 10] {
+            save(dir.path(), &b, &opt2, &TrainState { episodes: e, ..st }).unwrap();
+        }
+        let n = std::fs::read_dir(dir.path().join("checkpoints"))
+            .unwrap()
+            .filter(|e| e.as_ref().unwrap().path().is_dir())
+            .count();
+        assert_eq!(n, 2);
+    }
+
+    #[test]
+    fn a_broken_latest_pointer_is_a_clear_error() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::create_dir_all(dir.path().join("checkpoints")).unwrap();
+        std::fs::write(dir.path().join("checkpoints/latest.json"), r#"{"dir": "ep-1", "state": {"episodes": 1, "frames": 0, "updates": 0, "resumes": 0, "recent_success": 0.0}}"#).unwrap();
+        let err = latest(dir.path()).unwrap_err().to_string();
+        assert!(err.contains("does not exist"), "{err}");
+        std::fs::write(dir.path().join("checkpoints/latest.json"), "{").unwrap();
+        assert!(latest(dir.path()).is_err());
+    }
+}

@@ -1,0 +1,84 @@
+//! Goldens for seeded rollouts.
+//!
+//! `GOLDEN_ROLLOUT` protects the whole simulation stack below the networks: the scene loader,
+//! the grid controller, the ray-cast renderer (64 px), detections and visibility, the depth
+//! reward with its payout rule, and the episode sampler. It is the digest of a seeded
+//! 100-step random-action rollout over FloorPlan1 (states, reward terms, done and success
+//! flags, bit for bit). If a change alters any of these on purpose, re-mint it: run
+//! `cargo test --release -p nav-tests golden -- --nocapture`, check that the change explains
+//! the difference, and paste the printed digest here.
+
+use std::sync::Arc;
+
+use nav_tests::{data, small_world};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use reward_shaping::RewardConfig;
+use scene_core::Action;
+use trainer::env::NavEnv;
+use trainer::episodes::TrainSampler;
+
+const GOLDEN_ROLLOUT: u64 = 0x0e05_04a5_81a1_bab2;
+
+/// FNV-1a over the rollout's bytes.
+fn digest(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(*b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+fn rollout() -> u64 {
+    let dir = tempfile::tempdir().unwrap();
+    let (cfg, world) = small_world(dir.path());
+    let prior = Arc::new(cfg.prior.load(data(), cfg.scenes.split).unwrap());
+    let reward = serde_json::from_str::<RewardConfig>(r#"{"kind": "depth"}"#)
+        .unwrap()
+        .build(&prior)
+        .unwrap();
+    let targets = |room| cfg.scenes.targets.targets(room);
+    let mut sampler = TrainSampler::new(world.tasks(), &targets, 7).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let mut env = NavEnv::new(&world, &reward);
+    let mut bytes = Vec::new();
+    let mut new_episode = |env: &mut NavEnv, bytes: &mut Vec<u8>| {
+        let (scene, start, target) = sampler.sample(world.tasks(), &targets);
+        env.reset(&world, &reward, scene, start, target, 30);
+        bytes.extend_from_slice(&(target as u32).to_le_bytes());
+    };
+    new_episode(&mut env, &mut bytes);
+    for _ in 0..100 {
+        // Done is rare so that episodes run long enough to move around.
+        let a = if rng.random_range(0..20) == 0 {
+            5
+        } else {
+            rng.random_range(0..5)
+        };
+        let o = env.step(&world, &reward, Action::ALL[a]);
+        bytes.extend_from_slice(&env.state().0.to_le_bytes());
+        for t in [
+            o.terms.step_penalty,
+            o.terms.success,
+            o.terms.partial_target,
+            o.terms.partial_parents,
+            o.terms.shaping,
+        ] {
+            bytes.extend_from_slice(&t.to_bits().to_le_bytes());
+        }
+        bytes.push(u8::from(o.done) | (u8::from(o.success) << 1));
+        if o.done {
+            new_episode(&mut env, &mut bytes);
+        }
+    }
+    digest(&bytes)
+}
+
+#[test]
+fn seeded_rollout_matches_its_golden_digest() {
+    let d = rollout();
+    eprintln!("rollout digest: {d:#018x}");
+    assert_eq!(rollout(), d, "the rollout is deterministic");
+    assert_eq!(
+        d, GOLDEN_ROLLOUT,
+        "re-mint GOLDEN_ROLLOUT only for an intended change (see the module docs)"
+    );
+}

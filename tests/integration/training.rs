@@ -1,0 +1,203 @@
+//! The trainer on real prepared scenes: a short run learns, a killed run resumes, and a seeded
+//! one-worker run is deterministic.
+
+use std::path::Path;
+
+use nav_tests::{data, world_of};
+use scene_core::{Split, SplitPart};
+use trainer::config::RunConfig;
+use trainer::episodes::generate;
+use trainer::eval::{EvalOverrides, evaluate_run};
+use trainer::train::{resume, train};
+
+/// The scene of the training tests: FloorPlan405, the smallest training bathroom (27 points),
+/// where a policy learns within seconds.
+const SCENE: &str = "FloorPlan405";
+
+/// A configuration that learns within seconds: one small bathroom, 64 px, A3C at compact size
+/// with 8 lockstep environments, short rollouts and a larger learning rate.
+fn fast(prepared: &Path, episodes: u64) -> RunConfig {
+    let mut cfg = RunConfig::default();
+    cfg.model.kind = agents::ModelKind::A3c;
+    cfg.a3c.lr = 1e-3;
+    cfg.a3c.envs_per_worker = 8;
+    cfg.a3c.rollout = 10;
+    cfg.scenes.train = vec![SCENE.parse().unwrap()];
+    cfg.scenes.prepared_dir = prepared.to_owned();
+    cfg.perception.resolution = 64;
+    cfg.train.episodes = episodes;
+    cfg.train.log_every = 1000;
+    cfg.train.checkpoint_every = 2000;
+    cfg.train.progress = false;
+    cfg
+}
+
+fn episode_file(dir: &Path) -> std::path::PathBuf {
+    let (cfg, world) = world_of(dir, SCENE);
+    let targets = |room| cfg.scenes.targets.targets(room);
+    let set = generate(
+        world.tasks(),
+        &targets,
+        Split::Paper,
+        SplitPart::Train,
+        200,
+        3,
+    )
+    .unwrap();
+    let path = dir.join("episodes.json");
+    set.save(&path).unwrap();
+    path
+}
+
+fn success(run: &Path, episodes: &Path) -> f64 {
+    let overrides = EvalOverrides {
+        progress: false,
+        ..EvalOverrides::default()
+    };
+    evaluate_run(run, data(), Some(episodes), &overrides)
+        .unwrap()
+        .0
+        .summary
+        .all
+        .success
+}
+
+#[test]
+fn a_short_run_beats_the_untrained_policy() {
+    let dir = tempfile::tempdir().unwrap();
+    let eps = episode_file(dir.path());
+    let untrained = dir.path().join("untrained");
+    train(&fast(dir.path(), 0), data(), &untrained).unwrap();
+    let trained = dir.path().join("trained");
+    let report = train(&fast(dir.path(), 8_000), data(), &trained).unwrap();
+    assert!(report.episodes >= 8_000);
+    let (before, after) = (success(&untrained, &eps), success(&trained, &eps));
+    // Measured over seeds 1-3: untrained about 20 %, trained 67-76 %.
+    assert!(after > before + 0.2, "success {before:.3} → {after:.3}");
+    // The log has one line per 1000 episodes.
+    let log = std::fs::read_to_string(trained.join("train.jsonl")).unwrap();
+    assert!(log.lines().count() >= 8);
+    let line: serde_json::Value = serde_json::from_str(log.lines().last().unwrap()).unwrap();
+    assert!(line["success"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn a_killed_run_resumes_from_its_last_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let mut cfg = fast(dir.path(), 3000);
+    cfg.a3c.workers = 1;
+    train(&cfg, data(), &run).unwrap();
+    // Put the run back into the state a kill between episodes 2000 and 3000 leaves behind:
+    // the checkpoint at 2000 is the latest.
+    let ckpts = run.join("checkpoints");
+    let mut dirs: Vec<_> = std::fs::read_dir(&ckpts)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.is_dir())
+        .collect();
+    dirs.sort();
+    assert_eq!(dirs.len(), 2);
+    std::fs::remove_dir_all(&dirs[1]).unwrap();
+    let found = trainer::checkpoint::Found {
+        dir: dirs[0].clone(),
+        state: serde_json::from_str(&std::fs::read_to_string(dirs[0].join("state.json")).unwrap())
+            .unwrap(),
+    };
+    let latest = serde_json::json!({"dir": dirs[0].file_name().unwrap().to_str().unwrap(), "state": found.state});
+    std::fs::write(ckpts.join("latest.json"), latest.to_string()).unwrap();
+    assert!(found.state.episodes >= 2000 && found.state.episodes < 3000);
+    // A fresh start into the same folder is refused; --resume continues.
+    assert!(
+        train(&cfg, data(), &run)
+            .unwrap_err()
+            .to_string()
+            .contains("--resume")
+    );
+    let report = resume(data(), &run, None).unwrap();
+    assert!(report.episodes >= 3000);
+    assert!(report.updates > found.state.updates);
+    let last = trainer::checkpoint::latest(&run).unwrap().unwrap();
+    assert_eq!(last.state.resumes, 1);
+    assert!(last.state.frames > found.state.frames);
+}
+
+#[test]
+fn one_worker_runs_are_deterministic() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut cfg = fast(dir.path(), 400);
+    cfg.a3c.workers = 1;
+    // Parameter ids are random per process, so compare what the weights compute.
+    let digest = |cfg: &RunConfig, run: &Path| {
+        train(cfg, data(), run).unwrap();
+        let found = trainer::checkpoint::latest(run).unwrap().unwrap();
+        let dev = agents::burn::prelude::Device::flex();
+        let (model, _) = agents::checkpoint::load(&found.model(), &dev).unwrap();
+        use agents::ActorCritic as _;
+        let mut inputs = agents::Inputs::zeros(model.info().layout, 1);
+        inputs
+            .visual
+            .iter_mut()
+            .enumerate()
+            .for_each(|(i, v)| *v = (i % 7) as f32 * 0.1);
+        inputs
+            .target
+            .iter_mut()
+            .enumerate()
+            .for_each(|(i, v)| *v = (i % 5) as f32 * 0.2);
+        let out = model.forward(&inputs, model.initial_state(1));
+        let mut v = agents::to_vec(out.logits);
+        v.extend(agents::to_vec(out.value));
+        v.into_iter().map(f32::to_bits).collect::<Vec<u32>>()
+    };
+    let a = digest(&cfg, &dir.path().join("a"));
+    let b = digest(&cfg, &dir.path().join("b"));
+    assert!(
+        a == b,
+        "two seeded one-worker runs end with identical weights"
+    );
+    cfg.train.seed = 2;
+    let c = digest(&cfg, &dir.path().join("c"));
+    assert!(a != c, "another seed gives other weights");
+}
+
+#[test]
+fn every_model_trains_and_evaluates_with_every_reward() {
+    let dir = tempfile::tempdir().unwrap();
+    let eps = episode_file(dir.path());
+    // A short episode set: the first 8 episodes.
+    let mut set = trainer::episodes::EpisodeSet::load(&eps).unwrap();
+    set.episodes.truncate(8);
+    let short = dir.path().join("short.json");
+    set.save(&short).unwrap();
+    let rewards = [
+        "binary",
+        "parent",
+        "depth",
+        "area",
+        "reference-code",
+        "geodesic",
+        "potential",
+    ];
+    // Each reward once, with the models in turn, so every model and every reward trains.
+    for (j, reward) in rewards.iter().enumerate() {
+        let kind = agents::ModelKind::ALL[j % agents::ModelKind::ALL.len()];
+        {
+            let mut cfg = fast(dir.path(), 24);
+            cfg.model.kind = kind;
+            cfg.a3c.workers = 1;
+            cfg.reward = serde_json::from_value(serde_json::json!({ "kind": reward })).unwrap();
+            let run = dir.path().join(format!("{kind}-{reward}"));
+            let report =
+                train(&cfg, data(), &run).unwrap_or_else(|e| panic!("{kind} with {reward}: {e}"));
+            assert!(report.episodes >= 24, "{kind} with {reward}");
+            let overrides = EvalOverrides {
+                progress: false,
+                ..EvalOverrides::default()
+            };
+            let (r, _) = evaluate_run(&run, data(), Some(&short), &overrides).unwrap();
+            assert_eq!(r.results.len(), 8, "{kind} with {reward}");
+            assert!(r.results.iter().all(|e| e.reward.is_finite()));
+        }
+    }
+}
