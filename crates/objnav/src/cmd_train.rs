@@ -53,8 +53,8 @@ pub(crate) struct Args {
     #[arg(long)]
     checkpoint_every: Option<u64>,
     /// The run folder.
-    #[arg(long)]
-    out: PathBuf,
+    #[arg(long, required_unless_present = "print_config")]
+    out: Option<PathBuf>,
     /// Continue the run in --out from its last checkpoint (its saved configuration is used;
     /// --episodes may raise the total).
     #[arg(long)]
@@ -62,6 +62,9 @@ pub(crate) struct Args {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+    /// Print the resolved configuration as TOML and exit without training.
+    #[arg(long)]
+    print_config: bool,
 }
 
 /// Builds the run configuration from a file and flags.
@@ -116,6 +119,11 @@ pub(crate) fn config(args: &Args) -> anyhow::Result<RunConfig> {
 
 /// Runs `objnav train`.
 pub(crate) fn run(args: Args, data: &DataDir) -> anyhow::Result<()> {
+    if args.print_config {
+        write!(std::io::stdout().lock(), "{}", config(&args)?.to_toml())?;
+        return Ok(());
+    }
+    let out_dir = args.out.clone().context("--out is required")?;
     let report = if args.resume {
         let others = args.config.is_some()
             || args.model.is_some()
@@ -131,12 +139,12 @@ pub(crate) fn run(args: Args, data: &DataDir) -> anyhow::Result<()> {
             !others,
             "--resume continues a run with its saved configuration; only --episodes and --out go with it"
         );
-        trainer::train::resume(data, &args.out, args.episodes)
-            .with_context(|| format!("resuming {}", args.out.display()))?
+        trainer::train::resume(data, &out_dir, args.episodes)
+            .with_context(|| format!("resuming {}", out_dir.display()))?
     } else {
         let cfg = config(&args)?;
-        trainer::train::train(&cfg, data, &args.out)
-            .with_context(|| format!("training into {}", args.out.display()))?
+        trainer::train::train(&cfg, data, &out_dir)
+            .with_context(|| format!("training into {}", out_dir.display()))?
     };
     let mut out = std::io::stdout().lock();
     writeln!(

@@ -358,6 +358,18 @@ mod tests {
         assert_eq!(back, c);
     }
 
+    /// The documented configurations in `configs/` stay valid, and `reference.toml` lists
+    /// exactly the defaults (regenerate it with `objnav train --print-config`).
+    #[test]
+    fn the_shipped_configurations_parse() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+        let reference = RunConfig::load(&dir.join("reference.toml")).unwrap();
+        assert_eq!(reference, RunConfig::default());
+        let quick = RunConfig::load(&dir.join("quick.toml")).unwrap();
+        assert_eq!(quick.model.kind, ModelKind::A3c);
+        assert_eq!(quick.scenes.train_scenes().len(), 1);
+    }
+
     #[test]
     fn partial_files_fill_defaults_and_unknown_fields_fail() {
         let c: RunConfig = toml::from_str(
