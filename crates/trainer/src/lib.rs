@@ -1,7 +1,7 @@
 //! A3C training and the evaluation protocol of objnav.
 //!
 //! - [`config::RunConfig`]: the run's TOML configuration, every field defaulted.
-//! - [`env`]: the navigation environment over perception's prepared scenes, with
+//! - [`mod@env`]: the navigation environment over perception's prepared scenes, with
 //!   reward-shaping's rewards.
 //! - [`episodes`]: the reference's training sampler, fixed evaluation sets and the episode file.
 //! - [`train::train`]: asynchronous A3C with N workers sharing one model and one Adam, progress
