@@ -201,3 +201,25 @@ fn every_model_trains_and_evaluates_with_every_reward() {
         }
     }
 }
+
+#[test]
+fn a_diverging_run_stops_and_keeps_its_last_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let mut cfg = fast(dir.path(), 200);
+    cfg.a3c.workers = 1;
+    train(&cfg, data(), &run).unwrap();
+    let before = trainer::checkpoint::latest(&run).unwrap().unwrap();
+    let weights = std::fs::read(before.dir.join("model.bpk")).unwrap();
+    // Resume with an absurd learning rate: the weights blow up within a few updates.
+    let mut saved = RunConfig::load(&run.join("config.toml")).unwrap();
+    saved.a3c.lr = 1e30;
+    saved.a3c.max_grad_norm = 0.0;
+    std::fs::write(run.join("config.toml"), saved.to_toml()).unwrap();
+    let err = resume(data(), &run, Some(2000)).unwrap_err();
+    assert!(matches!(err, trainer::Error::Diverged(_)), "{err}");
+    assert!(err.to_string().contains("last good checkpoint"));
+    let after = trainer::checkpoint::latest(&run).unwrap().unwrap();
+    assert_eq!(after, before);
+    assert_eq!(std::fs::read(after.dir.join("model.bpk")).unwrap(), weights);
+}

@@ -75,7 +75,7 @@ fn training(c: &mut Criterion) {
     let data = data_dir();
     let mut g = c.benchmark_group("train");
     g.sample_size(10);
-    g.measurement_time(Duration::from_secs(10));
+    g.measurement_time(Duration::from_secs(3));
     g.throughput(Throughput::Elements(1));
     for preset in [Preset::Compact, Preset::Paper] {
         for kind in ModelKind::ALL {

@@ -671,6 +671,61 @@ mod tests {
     use super::*;
     use crate::rollout::returns_and_advantages;
 
+    /// The A3C loss of a scripted 3-step rollout, by hand: the returns and advantages of this
+    /// module, then the agents crate's loss on known logits and values.
+    #[test]
+    fn loss_of_a_three_step_rollout_by_hand() {
+        let dev = Device::flex();
+        // Rewards -0.01, -0.01, 5 (success at the third step); V = 0.5, 1.0, 2.0; γ = 0.99.
+        let rewards = [-0.01f32, -0.01, 5.0];
+        let values = [0.5f32, 1.0, 2.0];
+        let dones = [false, false, true];
+        let (ret, adv) = targets_of(&rewards, &dones, &values, &[0.0], 1, 0.99, 1.0);
+        let r2 = 5.0f64;
+        let r1 = -0.01 + 0.99 * r2;
+        let r0 = -0.01 + 0.99 * r1;
+        for (got, want) in ret.iter().zip([r0, r1, r2]) {
+            assert_relative_eq!(f64::from(*got), want, epsilon = 1e-5);
+        }
+        for (t, want) in [r0 - 0.5, r1 - 1.0, r2 - 2.0].iter().enumerate() {
+            assert_relative_eq!(f64::from(adv[t]), *want, epsilon = 1e-5);
+        }
+        // Logits: step 0 uniform; step 1 favours MoveAhead; step 2 favours Done.
+        let logits: Vec<f32> = [
+            [0.0f32, 0.0, 0.0, 0.0, 0.0, 0.0],
+            [2.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+        ]
+        .concat();
+        let actions = [1usize, 0, 5];
+        let log_softmax = |row: &[f32]| -> Vec<f64> {
+            let m = row.iter().map(|x| f64::from(*x)).fold(f64::MIN, f64::max);
+            let z: f64 = row.iter().map(|x| (f64::from(*x) - m).exp()).sum();
+            row.iter().map(|x| f64::from(*x) - m - z.ln()).collect()
+        };
+        let (mut pg, mut ent, mut vl) = (0.0f64, 0.0f64, 0.0f64);
+        for t in 0..3 {
+            let lp = log_softmax(&logits[t * 6..(t + 1) * 6]);
+            pg -= lp[actions[t]] * f64::from(adv[t]);
+            ent -= lp.iter().map(|l| l.exp() * l).sum::<f64>();
+            vl += 0.5 * (f64::from(ret[t]) - f64::from(values[t])).powi(2);
+        }
+        let want_total = pg - 0.01 * ent + 0.5 * vl;
+        let loss = A3cLossConfig::new().loss(
+            Tensor::<2>::from_data(TensorData::new(logits, [3, 6]), &dev),
+            Tensor::<2>::from_data(TensorData::new(values.to_vec(), [3, 1]), &dev),
+            LossTargets {
+                actions: &actions,
+                advantages: &adv,
+                returns: &ret,
+                weights: None,
+            },
+        );
+        assert_relative_eq!(f64::from(scalar(&loss.value)), vl, epsilon = 1e-4);
+        assert_relative_eq!(f64::from(scalar(&loss.entropy)), ent, epsilon = 1e-4);
+        assert_relative_eq!(f64::from(scalar(&loss.total)), want_total, epsilon = 1e-4);
+    }
+
     #[test]
     fn batched_targets_match_per_episode_returns() {
         // Two environments over 4 steps; env 0's episode ends at t = 1 and a new one runs on,
