@@ -45,6 +45,7 @@ pub(crate) struct Args {
 
 /// Runs `objnav episodes`.
 pub(crate) fn run(args: Args, data: &DataDir) -> anyhow::Result<()> {
+    anyhow::ensure!(args.per_room > 0, "--per-room must be at least 1");
     let targets: TargetSet = serde_json::from_value(serde_json::json!(args.targets))
         .with_context(|| format!("--targets {} (expected paper or savn)", args.targets))?;
     let scenes: Vec<SceneId> = if args.scenes.is_empty() {

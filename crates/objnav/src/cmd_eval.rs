@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::Context as _;
 use scene_core::{DataDir, RoomType};
 use trainer::eval::{EvalOverrides, evaluate_run};
-use trainer::metrics::{RunStats, Summary};
+use trainer::metrics::{PathMetric, RunStats, Summary};
 
 /// Arguments of `objnav eval`.
 #[derive(Debug, clap::Args)]
@@ -27,6 +27,10 @@ pub(crate) struct Args {
     /// Seed of the action sampling.
     #[arg(long)]
     seed: Option<u64>,
+    /// SPL with metres travelled against the geodesic distance (Habitat's) instead of actions
+    /// (the reference's; default: the run's `eval.path_metric`).
+    #[arg(long)]
+    metres: bool,
     /// Also write the statistics over runs as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -41,6 +45,7 @@ pub(crate) fn run(args: Args, data: &DataDir) -> anyhow::Result<()> {
         greedy: args.greedy.then_some(true),
         per_room: args.per_room,
         seed: args.seed,
+        path_metric: args.metres.then_some(PathMetric::Metres),
         name: None,
         progress: !args.quiet,
     };
@@ -56,8 +61,8 @@ pub(crate) fn run(args: Args, data: &DataDir) -> anyhow::Result<()> {
             report.trained_episodes,
             path.display()
         )?;
-        table(&mut out, &report.summary)?;
-        summaries.push(report.summary);
+        table(&mut out, report.headline())?;
+        summaries.push(report.headline().clone());
     }
     let stats = RunStats::of(&summaries);
     if summaries.len() > 1 {
@@ -88,6 +93,11 @@ pub(crate) fn run(args: Args, data: &DataDir) -> anyhow::Result<()> {
 }
 
 fn table(out: &mut impl std::io::Write, s: &Summary) -> anyhow::Result<()> {
+    let metric = match s.metric {
+        PathMetric::Actions => "SPL in actions",
+        PathMetric::Metres => "SPL in metres",
+    };
+    writeln!(out, "  ({metric})")?;
     writeln!(
         out,
         "  {:<12} {:>8} {:>7} {:>7} {:>8} {:>9} {:>9}",

@@ -56,7 +56,7 @@ pub(crate) struct Args {
     #[arg(long, required_unless_present = "print_config")]
     out: Option<PathBuf>,
     /// Continue the run in --out from its last checkpoint (its saved configuration is used;
-    /// --episodes may raise the total).
+    /// --episodes may raise the total, and --log-every, --checkpoint-every and --quiet apply).
     #[arg(long)]
     resume: bool,
     /// No progress bar.
@@ -137,9 +137,15 @@ pub(crate) fn run(args: Args, data: &DataDir) -> anyhow::Result<()> {
             || args.prepared.is_some();
         anyhow::ensure!(
             !others,
-            "--resume continues a run with its saved configuration; only --episodes and --out go with it"
+            "--resume continues a run with its saved configuration; only --episodes, --log-every, --checkpoint-every, --quiet and --out go with it"
         );
-        trainer::train::resume(data, &out_dir, args.episodes)
+        let overrides = trainer::train::ResumeOverrides {
+            episodes: args.episodes,
+            log_every: args.log_every,
+            checkpoint_every: args.checkpoint_every,
+            progress: args.quiet.then_some(false),
+        };
+        trainer::train::resume_with(data, &out_dir, &overrides)
             .with_context(|| format!("resuming {}", out_dir.display()))?
     } else {
         let cfg = config(&args)?;

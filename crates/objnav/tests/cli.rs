@@ -101,3 +101,92 @@ fn train_prints_its_resolved_configuration() {
     assert!(!o.status.success());
     assert!(stderr(&o).contains("bogus"));
 }
+
+/// A short run end to end through the binary: train, resume with a raised total and new
+/// bookkeeping flags, then evaluate on an episode file with SPL in metres.
+#[test]
+fn train_resume_and_eval_through_the_binary() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let run_s = run.to_str().unwrap();
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/quick.toml");
+    let o = objnav(&[
+        "train",
+        "--config",
+        config,
+        "--episodes",
+        "40",
+        "--workers",
+        "1",
+        "--log-every",
+        "20",
+        "--checkpoint-every",
+        "20",
+        "--out",
+        run_s,
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = objnav(&[
+        "train",
+        "--resume",
+        "--episodes",
+        "80",
+        "--log-every",
+        "40",
+        "--out",
+        run_s,
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let log = std::fs::read_to_string(run.join("train.jsonl")).unwrap();
+    let episodes: Vec<u64> = log
+        .lines()
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            v["episodes"].as_u64().unwrap()
+        })
+        .collect();
+    assert!(episodes.windows(2).all(|w| w[0] < w[1]), "{episodes:?}");
+    assert!(*episodes.last().unwrap() >= 80, "{episodes:?}");
+    // --resume keeps the saved configuration: a model flag is refused.
+    let o = objnav(&["train", "--resume", "--model", "gcn", "--out", run_s]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("saved configuration"), "{}", stderr(&o));
+
+    let episodes_file = dir.path().join("episodes.json");
+    let o = objnav(&[
+        "episodes",
+        "--part",
+        "train",
+        "--scenes",
+        "FloorPlan405",
+        "--per-room",
+        "6",
+        "--resolution",
+        "64",
+        "--out",
+        episodes_file.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let json = dir.path().join("stats.json");
+    let o = objnav(&[
+        "eval",
+        run_s,
+        "--episodes",
+        episodes_file.to_str().unwrap(),
+        "--metres",
+        "--json",
+        json.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8(o.stdout).unwrap();
+    assert!(out.contains("SPL in metres"), "{out}");
+    assert!(json.is_file());
+
+    // A folder that holds no run is named as such.
+    let o = objnav(&["eval", dir.path().to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("not a run folder"), "{}", stderr(&o));
+}

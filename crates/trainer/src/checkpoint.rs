@@ -9,10 +9,12 @@
 //! A checkpoint folder is written under a temporary name and renamed when complete; then
 //! `latest.json` is replaced atomically. A killed run therefore always leaves a complete
 //! checkpoint behind, and `--resume` continues from it. The two most recent checkpoints are kept.
+//! A model with NaN or infinite weights is never written.
 
 use std::path::{Path, PathBuf};
 
 use agents::AnyModel;
+use agents::burn::module::{ModuleVisitor, Param};
 use agents::burn::optim::ModuleOptimizer;
 use agents::burn::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -68,18 +70,50 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
     }
 }
 
-/// Writes a checkpoint of `model` and `opt` into `run/checkpoints/` and returns its folder.
+/// Whether every weight of `model` is finite.
+pub fn weights_are_finite(model: &AnyModel) -> bool {
+    struct Finite(bool);
+    impl ModuleVisitor for Finite {
+        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+            if self.0 {
+                self.0 = agents::to_vec(param.val()).iter().all(|x| x.is_finite());
+            }
+        }
+    }
+    let mut v = Finite(true);
+    model.visit(&mut v);
+    v.0
+}
+
+/// Writes a checkpoint of `model` and `opt` into `run/checkpoints/` and returns its folder,
+/// `ep-NNNNNNNNN` (episodes trained), with a suffix `-001`, `-002`, … when a folder of that
+/// name exists already (a resumed run that trained no further), so that the folder
+/// `latest.json` names is never removed before the new one is in place.
 ///
 /// # Errors
-/// [`Error::Io`] and [`Error::Checkpoint`].
+/// [`Error::Diverged`] when a weight is NaN or infinite (nothing is written, the previous
+/// checkpoint stays the latest); [`Error::Io`] and [`Error::Checkpoint`].
 pub fn save(
     run: &Path,
     model: &AnyModel,
     opt: &ModuleOptimizer,
     state: &TrainState,
 ) -> Result<PathBuf> {
+    if !weights_are_finite(model) {
+        return Err(Error::Diverged(format!(
+            "the model has NaN or infinite weights after {} episodes; no checkpoint was written",
+            state.episodes
+        )));
+    }
     let root = run.join("checkpoints");
-    let name = format!("ep-{:09}", state.episodes);
+    let base = format!("ep-{:09}", state.episodes);
+    let mut name = base.clone();
+    for k in 1.. {
+        if !root.join(&name).exists() {
+            break;
+        }
+        name = format!("{base}-{k:03}");
+    }
     let tmp = root.join(format!(".{name}.tmp"));
     let dir = root.join(&name);
     if tmp.exists() {
@@ -92,9 +126,6 @@ pub fn save(
         .map_err(|e| Error::Checkpoint(format!("{}: {e}", opt_path.display())))?;
     let state_json = serde_json::to_string_pretty(state).expect("state serialises");
     write_atomic(&tmp.join("state.json"), state_json.as_bytes())?;
-    if dir.exists() {
-        std::fs::remove_dir_all(&dir).map_err(io(&dir))?;
-    }
     std::fs::rename(&tmp, &dir).map_err(io(&dir))?;
     let latest = Latest {
         dir: name.clone(),
@@ -106,17 +137,32 @@ pub fn save(
             .expect("serialises")
             .as_bytes(),
     )?;
-    // Keep the two most recent checkpoints.
-    let mut old: Vec<PathBuf> = std::fs::read_dir(&root)
+    // Keep the two most recent checkpoints; drop what killed saves left half-written.
+    let entries: Vec<PathBuf> = std::fs::read_dir(&root)
         .map_err(io(&root))?
         .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_dir())
+        .collect();
+    let file_name = |p: &PathBuf| {
+        p.file_name()
+            .and_then(|n| n.to_str())
+            .map(str::to_owned)
+            .unwrap_or_default()
+    };
+    for p in &entries {
+        let n = file_name(p);
+        if n.starts_with(".ep-") && n.ends_with(".tmp") {
+            std::fs::remove_dir_all(p).map_err(io(p))?;
+        }
+    }
+    let mut old: Vec<PathBuf> = entries
+        .into_iter()
         .filter(|p| {
-            p.is_dir()
-                && p.file_name()
-                    .and_then(|n| n.to_str())
-                    .is_some_and(|n| n.starts_with("ep-") && n != name)
+            let n = file_name(p);
+            n.starts_with("ep-") && n != name
         })
         .collect();
+    // Names sort by episodes (zero-padded), then by suffix.
     old.sort();
     let keep = 1;
     if old.len() > keep {
@@ -260,6 +306,50 @@ mod tests {
             .filter(|e| e.as_ref().unwrap().path().is_dir())
             .count();
         assert_eq!(n, 2);
+    }
+
+    /// A model whose weights went NaN is refused, and the checkpoint before it stays the
+    /// latest; a second save at the same episode count (a resume that trained nothing) gets
+    /// a suffixed folder rather than replacing the one `latest.json` names; folders left by
+    /// killed saves are swept.
+    #[test]
+    fn saves_refuse_nan_weights_and_never_replace_the_latest_in_place() {
+        let dev = Device::flex().autodiff();
+        let cfg = RunConfig::default();
+        let model = AnyConfig::preset(ModelKind::A3c, Preset::Compact).init_without_priors(&dev);
+        let opt = crate::train::adam_for(&cfg);
+        let dir = tempfile::tempdir().unwrap();
+        let state = TrainState {
+            episodes: 5,
+            ..TrainState::default()
+        };
+        assert!(weights_are_finite(&model));
+        let first = save(dir.path(), &model, &opt, &state).unwrap();
+        let stale = dir.path().join("checkpoints/.ep-000000003.tmp");
+        std::fs::create_dir_all(&stale).unwrap();
+        let second = save(dir.path(), &model, &opt, &state).unwrap();
+        assert_ne!(first, second);
+        assert!(second.ends_with("ep-000000005-001"), "{}", second.display());
+        assert!(first.is_dir(), "the older checkpoint is kept");
+        assert!(!stale.exists(), "a half-written folder is removed");
+        assert_eq!(latest(dir.path()).unwrap().unwrap().dir, second);
+
+        // One Adam step with NaN gradients makes every weight NaN.
+        let inputs = Inputs::zeros(model.info().layout, 1);
+        let out = model.forward(&inputs, model.initial_state(1));
+        let loss = (out.value.sum() + out.logits.sum()) * f32::NAN;
+        let grads = GradientsParams::from_grads(loss.backward(), &model);
+        let mut opt = opt;
+        let broken = opt.step(1e-3, model, grads);
+        assert!(!weights_are_finite(&broken));
+        let later = TrainState {
+            episodes: 9,
+            ..state
+        };
+        let err = save(dir.path(), &broken, &opt, &later).unwrap_err();
+        assert!(matches!(err, Error::Diverged(_)), "{err}");
+        assert_eq!(latest(dir.path()).unwrap().unwrap().dir, second);
+        assert!(!dir.path().join("checkpoints/ep-000000009").exists());
     }
 
     #[test]

@@ -254,6 +254,18 @@ impl RunConfig {
         Ok(cfg)
     }
 
+    /// Reads the resolved configuration a run folder holds (`RUN/config.toml`).
+    ///
+    /// # Errors
+    /// [`Error::NotARun`] when `run` has no `config.toml`; otherwise as [`RunConfig::load`].
+    pub fn load_run(run: &std::path::Path) -> Result<RunConfig> {
+        let path = run.join("config.toml");
+        if !path.is_file() {
+            return Err(Error::NotARun(run.to_owned()));
+        }
+        Self::load(&path)
+    }
+
     /// The configuration as TOML.
     pub fn to_toml(&self) -> String {
         toml::to_string_pretty(self).expect("the configuration serialises")
@@ -287,7 +299,7 @@ impl RunConfig {
         if a.lr.is_nan() || a.lr <= 0.0 || a.lr.is_infinite() {
             return bad("lr", "must be positive");
         }
-        if a.adam_eps.is_nan()
+        if !a.adam_eps.is_finite()
             || a.adam_eps <= 0.0
             || !(0.0..1.0).contains(&a.beta1)
             || !(0.0..1.0).contains(&a.beta2)
@@ -314,11 +326,22 @@ impl RunConfig {
         if self.eval.envs == 0 {
             return Err(Error::Config("eval.envs must be at least 1".into()));
         }
+        if self.eval.per_room == 0 {
+            return Err(Error::Config("eval.per_room must be at least 1".into()));
+        }
         for s in &self.scenes.train {
             if self.scenes.split.part_of(*s) != SplitPart::Train {
                 return Err(Error::Config(format!(
                     "scenes.train: {s} is not a training scene of the {} split",
                     self.scenes.split
+                )));
+            }
+        }
+        for s in &self.scenes.eval {
+            if self.scenes.split.part_of(*s) != self.scenes.eval_part {
+                return Err(Error::Config(format!(
+                    "scenes.eval: {s} is not a {} scene of the {} split (scenes.eval_part)",
+                    self.scenes.eval_part, self.scenes.split
                 )));
             }
         }
@@ -393,5 +416,19 @@ mod tests {
                 .to_string()
                 .contains("FloorPlan25")
         );
+        std::fs::write(&p, "[scenes]\neval = [\"FloorPlan5\"]\n").unwrap();
+        let err = RunConfig::load(&p).unwrap_err().to_string();
+        assert!(
+            err.contains("scenes.eval") && err.contains("FloorPlan5"),
+            "{err}"
+        );
+        std::fs::write(&p, "[eval]\nper_room = 0\n").unwrap();
+        let err = RunConfig::load(&p).unwrap_err().to_string();
+        assert!(err.contains("eval.per_room"), "{err}");
+        std::fs::write(&p, "[a3c]\nadam_eps = inf\n").unwrap();
+        assert!(RunConfig::load(&p).is_err());
+        let err = RunConfig::load_run(dir.path()).unwrap_err();
+        assert!(matches!(err, Error::NotARun(_)), "{err}");
+        assert!(err.to_string().contains("not a run folder"), "{err}");
     }
 }

@@ -18,6 +18,12 @@ pub enum Error {
     /// An episode file or episode set is invalid.
     #[error("episodes: {0}")]
     Episodes(String),
+    /// A folder that should hold a run (from `objnav train --out`) does not.
+    #[error(
+        "{path}: not a run folder (it has no config.toml; `objnav train --out {path}` creates one)",
+        path = .0.display()
+    )]
+    NotARun(PathBuf),
     /// The configuration is invalid.
     #[error("invalid configuration: {0}")]
     Config(String),

@@ -53,7 +53,14 @@ pub fn play(
     opts: &EvalOptions,
     bar: &ProgressBar,
 ) -> Result<Vec<EpisodeResult>> {
+    if episodes.is_empty() {
+        return Ok(Vec::new());
+    }
     world.check(episodes)?;
+    // Every target must have an embedding before the first episode starts.
+    for e in episodes {
+        encoder.target(e.target)?;
+    }
     let b = opts.envs.min(episodes.len()).max(1);
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
     let mut envs: Vec<NavEnv> = (0..b).map(|_| NavEnv::new(world, reward)).collect();
@@ -146,6 +153,10 @@ pub struct EvalReport {
     pub episodes: String,
     /// Whether actions were greedy.
     pub greedy: bool,
+    /// The SPL path metric of the headline numbers ([`EvalReport::headline`]): the run's
+    /// `eval.path_metric` or the command line's choice.
+    #[serde(default)]
+    pub metric: PathMetric,
     /// The scores, with path lengths in actions.
     pub summary: Summary,
     /// The scores with SPL in metres.
@@ -154,18 +165,29 @@ pub struct EvalReport {
     pub results: Vec<EpisodeResult>,
 }
 
+impl EvalReport {
+    /// The scores under the report's [`metric`](EvalReport::metric).
+    pub fn headline(&self) -> &Summary {
+        match self.metric {
+            PathMetric::Actions => &self.summary,
+            PathMetric::Metres => &self.summary_metres,
+        }
+    }
+}
+
 /// Evaluates the latest checkpoint of run `run` on `episodes_file` (or on the run's generated
 /// evaluation set) and writes `run/eval/<name>.json`.
 ///
 /// # Errors
-/// Checkpoint, data and episode errors.
+/// [`Error::NotARun`] when `run` holds no run; checkpoint, data and episode errors (an empty
+/// episode set is one).
 pub fn evaluate_run(
     run: &Path,
     data: &DataDir,
     episodes_file: Option<&Path>,
     overrides: &EvalOverrides,
 ) -> Result<(EvalReport, PathBuf)> {
-    let mut cfg = RunConfig::load(&run.join("config.toml"))?;
+    let mut cfg = RunConfig::load_run(run)?;
     if let Some(g) = overrides.greedy {
         cfg.eval.greedy = g;
     }
@@ -175,6 +197,10 @@ pub fn evaluate_run(
     if let Some(s) = overrides.seed {
         cfg.eval.seed = s;
     }
+    if let Some(m) = overrides.path_metric {
+        cfg.eval.path_metric = m;
+    }
+    cfg.validate()?;
     let found = checkpoint::latest(run)?
         .ok_or_else(|| Error::Checkpoint(format!("{}: no checkpoint", run.display())))?;
     let device = Device::flex();
@@ -203,6 +229,11 @@ pub fn evaluate_run(
             (set, path.display().to_string())
         }
     };
+    if set.episodes.is_empty() {
+        return Err(Error::Episodes(format!(
+            "{label}: the episode set is empty"
+        )));
+    }
     let mut scenes: Vec<_> = set.episodes.iter().map(|e| e.scene).collect();
     scenes.sort_unstable();
     scenes.dedup();
@@ -240,6 +271,7 @@ pub fn evaluate_run(
         trained_episodes: found.state.episodes,
         episodes: label,
         greedy: cfg.eval.greedy,
+        metric: cfg.eval.path_metric,
         summary: Summary::of(&results, PathMetric::Actions),
         summary_metres: Summary::of(&results, PathMetric::Metres),
         results,
@@ -267,6 +299,8 @@ pub struct EvalOverrides {
     pub per_room: Option<usize>,
     /// Sampling seed.
     pub seed: Option<u64>,
+    /// SPL path metric of the headline numbers.
+    pub path_metric: Option<PathMetric>,
     /// Name of the result file (without `.json`).
     pub name: Option<String>,
     /// Draw progress bars.

@@ -93,6 +93,11 @@ pub struct LogLine {
     pub entropy: f64,
     /// Mean gradient norm before clipping.
     pub grad_norm: f64,
+    /// Largest difference, over the window's updates, between a value the acting pass
+    /// computed and the same value in the batched re-forward (rounding only, about 1e-6; a
+    /// larger gap means the update does not see what the policy saw).
+    #[serde(default)]
+    pub value_gap: f64,
 }
 
 /// Per-episode means of the reward terms.
@@ -116,6 +121,10 @@ enum Event {
         loss: [f32; 4],
         steps: usize,
         grad_norm: f32,
+        /// Largest difference between a value of the acting pass and the same value of the
+        /// batched re-forward (zero up to rounding when the re-forward starts from the right
+        /// state, resets the right rows and reuses the acting pass's dropout masks).
+        value_gap: f32,
     },
 }
 
@@ -141,7 +150,8 @@ struct Ctx<'a> {
     encoder: &'a Encoder,
     device: Device,
     total: u64,
-    seed_offset: u64,
+    /// How often the run was resumed, this invocation included (moves the workers' seeds).
+    resumes: u64,
 }
 
 /// Trains a model as `cfg` says, writing the run into `out`: `config.toml` (resolved),
@@ -166,16 +176,97 @@ pub fn train(cfg: &RunConfig, data: &DataDir, out: &Path) -> Result<TrainReport>
 /// larger `episodes` raises the run's total.
 ///
 /// # Errors
-/// [`Error::Checkpoint`] when `out` has no checkpoint; otherwise as [`train`].
+/// [`Error::NotARun`] when `out` holds no run, [`Error::Checkpoint`] when it has no
+/// checkpoint; otherwise as [`train`].
 pub fn resume(data: &DataDir, out: &Path, episodes: Option<u64>) -> Result<TrainReport> {
-    let mut cfg = RunConfig::load(&out.join("config.toml"))?;
-    if let Some(n) = episodes {
+    resume_with(
+        data,
+        out,
+        &ResumeOverrides {
+            episodes,
+            ..ResumeOverrides::default()
+        },
+    )
+}
+
+/// What a resumed run may change in its saved configuration; everything else (model,
+/// reward, scenes, A3C settings) stays as the run was started.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ResumeOverrides {
+    /// Raises the run's total of training episodes (a smaller value is ignored).
+    pub episodes: Option<u64>,
+    /// `train.log_every`.
+    pub log_every: Option<u64>,
+    /// `train.checkpoint_every`.
+    pub checkpoint_every: Option<u64>,
+    /// `train.progress`.
+    pub progress: Option<bool>,
+}
+
+/// [`resume`] with overrides of the saved configuration's bookkeeping settings.
+///
+/// # Errors
+/// As [`resume`]; [`Error::Config`] when an override is invalid.
+pub fn resume_with(data: &DataDir, out: &Path, o: &ResumeOverrides) -> Result<TrainReport> {
+    let mut cfg = RunConfig::load_run(out)?;
+    if let Some(n) = o.episodes {
         cfg.train.episodes = cfg.train.episodes.max(n);
     }
+    if let Some(n) = o.log_every {
+        cfg.train.log_every = n;
+    }
+    if let Some(n) = o.checkpoint_every {
+        cfg.train.checkpoint_every = n;
+    }
+    if let Some(p) = o.progress {
+        cfg.train.progress = p;
+    }
+    cfg.validate()?;
     let state = checkpoint::latest(out)?.ok_or_else(|| {
-        Error::Checkpoint(format!("{}: no checkpoint to resume from", out.display()))
+        Error::Checkpoint(format!(
+            "{}: no checkpoint to resume from (the run was stopped before its first one; start it again with objnav train)",
+            out.display()
+        ))
     })?;
     run(cfg, Some(state), data, out)
+}
+
+/// The seed of worker `rank`'s streams (episodes, dropout, actions): `seed + rank` as the
+/// reference, moved by a large offset per resume so that a resumed run draws fresh episodes
+/// rather than replaying its first ones.
+fn worker_seed(seed: u64, rank: usize, resumes: u64) -> u64 {
+    seed.wrapping_add(rank as u64)
+        .wrapping_add(resumes.wrapping_mul(1_000_003))
+}
+
+/// Keeps the lines of a run's log up to the checkpoint a resume starts from (a killed run may
+/// have logged past it, and its last line may be cut short), so the log reads as one run.
+fn trim_log(path: &Path, episodes: u64) -> Result<()> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(source) => {
+            return Err(Error::Io {
+                path: path.to_owned(),
+                source,
+            });
+        }
+    };
+    let mut kept = String::with_capacity(text.len());
+    for line in text.lines() {
+        let ok = serde_json::from_str::<serde_json::Value>(line)
+            .ok()
+            .and_then(|v| v.get("episodes").and_then(serde_json::Value::as_u64))
+            .is_some_and(|e| e <= episodes);
+        if ok {
+            kept.push_str(line);
+            kept.push('\n');
+        }
+    }
+    if kept.len() != text.len() {
+        write_atomic(path, kept.as_bytes())?;
+    }
+    Ok(())
 }
 
 fn run(
@@ -191,7 +282,6 @@ fn run(
         source,
     })?;
     write_atomic(&out.join("config.toml"), cfg.to_toml().as_bytes())?;
-
     let priors = Arc::new(Priors::load(data)?);
     let reward = reward_for(&cfg, data)?;
     let world = load_world(&cfg, data, &cfg.scenes.train_scenes(), cfg.train.progress)?;
@@ -203,6 +293,21 @@ fn run(
             (model, adam_for(&cfg), TrainState::default())
         }
     };
+    let log_path = out.join("train.jsonl");
+    match &state {
+        Some(s) => trim_log(&log_path, s.state.episodes)?,
+        // A fresh run: a log left by a run killed before its first checkpoint is stale.
+        None => match std::fs::remove_file(&log_path) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(source) => {
+                return Err(Error::Io {
+                    path: log_path,
+                    source,
+                });
+            }
+        },
+    }
     let encoder = Encoder::for_config(priors.clone(), &model.config());
     let shared = Mutex::new(Shared {
         model,
@@ -214,6 +319,8 @@ fn run(
         frames: AtomicU64::new(progress.frames),
         stop: AtomicBool::new(false),
     };
+    // Counted before the streams are seeded, so the first resume already draws fresh ones.
+    progress.resumes += u64::from(resume);
     let ctx = Ctx {
         cfg: &cfg,
         world: &world,
@@ -221,10 +328,8 @@ fn run(
         encoder: &encoder,
         device,
         total: cfg.train.episodes,
-        // A resumed run draws fresh episodes rather than replaying the first ones.
-        seed_offset: progress.resumes * 1_000_003,
+        resumes: progress.resumes,
     };
-    progress.resumes += u64::from(resume);
     let workers = cfg.workers();
     let loop_started = Instant::now();
     let (tx, rx) = mpsc::channel();
@@ -244,6 +349,11 @@ fn run(
         }
         drop(tx);
         let monitored = monitor(&ctx, &shared, &counters, rx, out, &mut progress, started);
+        if monitored.is_err() {
+            // The log or a checkpoint could not be written: stop the workers rather than
+            // train on without them.
+            counters.stop.store(true, Ordering::SeqCst);
+        }
         let mut first_err = monitored.err();
         for h in handles {
             let r = h
@@ -336,7 +446,7 @@ fn worker(
     tx: &Sender<Event>,
 ) -> Result<()> {
     let cfg = ctx.cfg;
-    let seed = cfg.train.seed + rank as u64 + ctx.seed_offset;
+    let seed = worker_seed(cfg.train.seed, rank, ctx.resumes);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let targets = |room| cfg.scenes.targets.targets(room);
     let mut sampler = TrainSampler::new(ctx.world.tasks(), &targets, seed)?;
@@ -364,6 +474,7 @@ fn worker(
     let mut carried: Option<RecurrentState> = None;
     let mut starts = vec![true; b];
     let (mut actions, mut rewards, mut dones) = (Vec::new(), Vec::new(), Vec::new());
+    let mut acting_values = Vec::new();
     let mut params = None;
     while counters.episodes.load(Ordering::SeqCst) < ctx.total
         && !counters.stop.load(Ordering::SeqCst)
@@ -381,6 +492,7 @@ fn worker(
         actions.clear();
         rewards.clear();
         dones.clear();
+        acting_values.clear();
         for _ in 0..cfg.a3c.rollout {
             for (i, env) in envs.iter().enumerate() {
                 ctx.encoder
@@ -391,6 +503,7 @@ fn worker(
             rollout.push(&inputs, &starts);
             let out = actor.forward(&inputs, state);
             let acts = sample_actions(&out.logits, &mut rng);
+            acting_values.extend(agents::to_vec(out.value));
             state = out.state;
             let mut any_done = false;
             for (i, env) in envs.iter_mut().enumerate() {
@@ -417,7 +530,9 @@ fn worker(
                 break;
             }
         }
-        // Bootstrap values of rows whose episode goes on past the rollout.
+        // Bootstrap values V(s_T) of rows whose episode goes on past the rollout, as constants
+        // and without dropout (never needed in the reference, whose rollouts cover whole
+        // episodes; its model would be in training mode there).
         let last = &dones[dones.len() - b..];
         let bootstrap = if last.iter().all(|d| *d) {
             vec![0.0; b]
@@ -435,8 +550,14 @@ fn worker(
                 .map(|(v, d)| if *d { 0.0 } else { *v })
                 .collect()
         };
+        // The re-forward starts from the state the acting pass started from (before the
+        // resets of step 0, which `rollout.starts` replays) and sees the same dropout masks.
         let unrolled = local.unroll(&rollout, start_state);
         let values = agents::to_vec(unrolled.values.clone());
+        let value_gap = values
+            .iter()
+            .zip(&acting_values)
+            .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
         let (returns, advantages) = targets_of(
             &rewards,
             &dones,
@@ -485,6 +606,7 @@ fn worker(
             loss: parts,
             steps: actions.len(),
             grad_norm,
+            value_gap,
         });
         carried = Some(state.detach());
     }
@@ -514,6 +636,7 @@ struct Window {
     loss: [f64; 4],
     steps: usize,
     grad_norm: f64,
+    value_gap: f64,
 }
 
 fn monitor(
@@ -570,6 +693,7 @@ fn monitor(
                 loss,
                 steps,
                 grad_norm,
+                value_gap,
             }) => {
                 w.updates += 1;
                 for (a, l) in w.loss.iter_mut().zip(loss) {
@@ -577,6 +701,7 @@ fn monitor(
                 }
                 w.steps += steps;
                 w.grad_norm += f64::from(grad_norm);
+                w.value_gap = w.value_gap.max(f64::from(value_gap));
             }
             Err(RecvTimeoutError::Timeout) => {}
             Err(RecvTimeoutError::Disconnected) => break,
@@ -661,6 +786,7 @@ fn log_line(
         value_loss: w.loss[2] / u,
         entropy: w.loss[3] / w.steps.max(1) as f64,
         grad_norm: w.grad_norm / u,
+        value_gap: w.value_gap,
     }
 }
 
@@ -670,6 +796,38 @@ mod tests {
 
     use super::*;
     use crate::rollout::returns_and_advantages;
+
+    /// A resume keeps the log lines up to its checkpoint and drops later ones and a line
+    /// that a kill cut short.
+    #[test]
+    fn trim_log_keeps_lines_up_to_the_checkpoint() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("train.jsonl");
+        trim_log(&p, 10).unwrap();
+        assert!(!p.exists(), "a missing log stays missing");
+        std::fs::write(
+            &p,
+            "{\"episodes\": 5}\n{\"episodes\": 10}\n{\"episodes\": 15}\n{\"episo",
+        )
+        .unwrap();
+        trim_log(&p, 10).unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&p).unwrap(),
+            "{\"episodes\": 5}\n{\"episodes\": 10}\n"
+        );
+    }
+
+    /// Workers of one run get distinct seeds, and every resume moves all of them.
+    #[test]
+    fn worker_seeds_differ_by_rank_and_resume() {
+        let mut seen = std::collections::HashSet::new();
+        for resumes in 0..3 {
+            for rank in 0..16 {
+                assert!(seen.insert(worker_seed(7, rank, resumes)));
+            }
+        }
+        assert_eq!(worker_seed(7, 2, 0), 9, "seed + rank as the reference");
+    }
 
     /// The A3C loss of a scripted 3-step rollout, by hand: the returns and advantages of this
     /// module, then the agents crate's loss on known logits and values.
