@@ -25,19 +25,60 @@ pub fn returns_and_advantages(
     tau: f32,
 ) -> (Vec<f32>, Vec<f32>) {
     assert_eq!(rewards.len(), values.len(), "one value per reward");
+    let dones = vec![false; rewards.len()];
+    batched_returns_and_advantages(rewards, &dones, values, &[bootstrap], 1, gamma, tau)
+}
+
+/// [`returns_and_advantages`] of a `T × B` rollout of `b` lockstep environments, stored
+/// t-major (entry `t·b + i` is environment `i` at step `t`), whose episodes may end inside it:
+/// `dones[k]` marks a step that ended its episode, so nothing flows back across it (the
+/// return and the advantage restart from 0 there). `bootstrap[i]` is `V(s_T)` of environment
+/// `i`, 0 when its last step ended an episode.
+///
+/// # Panics
+/// When the slices do not hold `T · b` steps and `b` bootstrap values.
+pub fn batched_returns_and_advantages(
+    rewards: &[f32],
+    dones: &[bool],
+    values: &[f32],
+    bootstrap: &[f32],
+    b: usize,
+    gamma: f32,
+    tau: f32,
+) -> (Vec<f32>, Vec<f32>) {
     let n = rewards.len();
+    assert!(
+        b > 0
+            && n.is_multiple_of(b)
+            && dones.len() == n
+            && values.len() == n
+            && bootstrap.len() == b,
+        "a T x B rollout: {n} rewards, {} dones, {} values, {} bootstrap values, B = {b}",
+        dones.len(),
+        values.len(),
+        bootstrap.len()
+    );
+    let t_len = n / b;
     let mut returns = vec![0.0; n];
     let mut advantages = vec![0.0; n];
-    let mut r = bootstrap;
-    let mut gae = 0.0f32;
-    let mut next_value = bootstrap;
-    for t in (0..n).rev() {
-        r = gamma * r + rewards[t];
-        returns[t] = r;
-        let delta = rewards[t] + gamma * next_value - values[t];
-        gae = gae * gamma * tau + delta;
-        advantages[t] = gae;
-        next_value = values[t];
+    for (i, boot) in bootstrap.iter().enumerate() {
+        let mut r = *boot;
+        let mut next_value = *boot;
+        let mut gae = 0.0f32;
+        for t in (0..t_len).rev() {
+            let k = t * b + i;
+            if dones[k] {
+                r = 0.0;
+                next_value = 0.0;
+                gae = 0.0;
+            }
+            r = gamma * r + rewards[k];
+            returns[k] = r;
+            let delta = rewards[k] + gamma * next_value - values[k];
+            gae = gae * gamma * tau + delta;
+            advantages[k] = gae;
+            next_value = values[k];
+        }
     }
     (returns, advantages)
 }

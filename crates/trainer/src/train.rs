@@ -35,6 +35,7 @@ use crate::episodes::TrainSampler;
 use crate::grads::clip_global_norm;
 use crate::io::write_atomic;
 use crate::metrics::EpisodeResult;
+use crate::rollout::batched_returns_and_advantages;
 use crate::world::{load_world, reward_for};
 use crate::{Error, Result};
 
@@ -403,41 +404,6 @@ pub(crate) fn adam_for(cfg: &RunConfig) -> ModuleOptimizer {
         .init()
 }
 
-/// Returns and advantages of a `T × B` rollout (t-major), respecting episode ends.
-fn targets_of(
-    rewards: &[f32],
-    dones: &[bool],
-    values: &[f32],
-    bootstrap: &[f32],
-    b: usize,
-    gamma: f32,
-    tau: f32,
-) -> (Vec<f32>, Vec<f32>) {
-    let t_len = rewards.len() / b;
-    let mut returns = vec![0.0; rewards.len()];
-    let mut adv = vec![0.0; rewards.len()];
-    for (i, boot) in bootstrap.iter().enumerate().take(b) {
-        let mut r = *boot;
-        let mut next_v = *boot;
-        let mut gae = 0.0f32;
-        for t in (0..t_len).rev() {
-            let k = t * b + i;
-            if dones[k] {
-                r = 0.0;
-                next_v = 0.0;
-                gae = 0.0;
-            }
-            r = gamma * r + rewards[k];
-            returns[k] = r;
-            let delta = rewards[k] + gamma * next_v - values[k];
-            gae = gae * gamma * tau + delta;
-            adv[k] = gae;
-            next_v = values[k];
-        }
-    }
-    (returns, adv)
-}
-
 fn worker(
     rank: usize,
     ctx: &Ctx<'_>,
@@ -558,7 +524,7 @@ fn worker(
             .iter()
             .zip(&acting_values)
             .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
-        let (returns, advantages) = targets_of(
+        let (returns, advantages) = batched_returns_and_advantages(
             &rewards,
             &dones,
             &values,
@@ -838,7 +804,8 @@ mod tests {
         let rewards = [-0.01f32, -0.01, 5.0];
         let values = [0.5f32, 1.0, 2.0];
         let dones = [false, false, true];
-        let (ret, adv) = targets_of(&rewards, &dones, &values, &[0.0], 1, 0.99, 1.0);
+        let (ret, adv) =
+            batched_returns_and_advantages(&rewards, &dones, &values, &[0.0], 1, 0.99, 1.0);
         let r2 = 5.0f64;
         let r1 = -0.01 + 0.99 * r2;
         let r0 = -0.01 + 0.99 * r1;
@@ -893,7 +860,8 @@ mod tests {
         let dones = [false, false, true, false, false, false, false, false];
         let values = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8];
         let bootstrap = [0.9, 1.1];
-        let (r, a) = targets_of(&rewards, &dones, &values, &bootstrap, b, 0.9, 1.0);
+        let (r, a) =
+            batched_returns_and_advantages(&rewards, &dones, &values, &bootstrap, b, 0.9, 1.0);
         // Env 0, first episode: steps 0..2 ended (bootstrap 0).
         let (r0, a0) = returns_and_advantages(&[-0.01, 5.0], &[0.1, 0.3], 0.0, 0.9, 1.0);
         // Env 0, second episode: steps 2..4, bootstrapped.
