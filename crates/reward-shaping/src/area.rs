@@ -6,8 +6,7 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{finite, non_negative};
-use crate::partial::{Closeness, PartialSpec, combine, weight_table};
+use crate::partial::{Closeness, PartialSpec, combine, validate_scale, weight_table};
 use crate::{
     Aggregate, BinaryConfig, Error, ObjectMemory, Payout, PenaltyMode, RelationPrior, Result,
     Reward, RewardTerms, SightingRule, StepContext,
@@ -93,11 +92,7 @@ impl AreaConfig {
     /// [`Error::InvalidConfig`] for a non-finite value, a negative `k`, or the `first-sight`
     /// payout (which would never pay).
     pub fn validate(&self) -> Result<()> {
-        self.base().validate()?;
-        if let Some(r_t) = self.r_t {
-            finite("r_t", r_t)?;
-        }
-        non_negative("k", self.k)?;
+        validate_scale(self.base(), self.r_t, self.k)?;
         if self.payout == Payout::FirstSight {
             return Err(Error::config(
                 "payout",

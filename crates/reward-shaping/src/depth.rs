@@ -6,8 +6,8 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{finite, non_negative};
-use crate::partial::{Closeness, PartialSpec, combine, weight_table};
+use crate::error::finite;
+use crate::partial::{Closeness, PartialSpec, combine, validate_scale, weight_table};
 use crate::{
     Aggregate, BinaryConfig, Error, ObjectMemory, Payout, PenaltyMode, RelationPrior, Result,
     Reward, RewardTerms, SightingRule, StepContext,
@@ -100,11 +100,7 @@ impl DepthConfig {
     /// [`Error::InvalidConfig`] for a non-finite value, a negative `k` or a positive `m` (the
     /// reward must not grow with distance).
     pub fn validate(&self) -> Result<()> {
-        self.base().validate()?;
-        if let Some(r_t) = self.r_t {
-            finite("r_t", r_t)?;
-        }
-        non_negative("k", self.k)?;
+        validate_scale(self.base(), self.r_t, self.k)?;
         finite("m", self.m)?;
         finite("c", self.c)?;
         if self.m > 0.0 {

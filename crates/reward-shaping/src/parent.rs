@@ -5,8 +5,8 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{finite, non_negative};
-use crate::partial::{Closeness, PartialSpec, combine, weight_table};
+use crate::error::finite;
+use crate::partial::{Closeness, PartialSpec, combine, validate_scale, weight_table};
 use crate::{
     Aggregate, BinaryConfig, Error, ObjectMemory, Payout, PenaltyMode, RelationPrior, Result,
     Reward, RewardTerms, SightingRule, StepContext,
@@ -79,11 +79,7 @@ impl ParentConfig {
     /// [`Error::InvalidConfig`] for a non-finite value, a negative `k` or a non-positive
     /// `max_distance`.
     pub fn validate(&self) -> Result<()> {
-        self.base().validate()?;
-        if let Some(r_t) = self.r_t {
-            finite("r_t", r_t)?;
-        }
-        non_negative("k", self.k)?;
+        validate_scale(self.base(), self.r_t, self.k)?;
         if let Some(d) = self.max_distance {
             finite("max_distance", d)?;
             if d <= 0.0 {

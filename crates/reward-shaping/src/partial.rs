@@ -13,8 +13,9 @@ use std::sync::Arc;
 use scene_core::{ObjectType, RoomType};
 use serde::{Deserialize, Serialize};
 
+use crate::error::{finite, non_negative};
 use crate::prior::ROW;
-use crate::{RelationPrior, RewardTerms, Sighting, StepContext};
+use crate::{BinaryConfig, RelationPrior, Result, RewardTerms, Sighting, StepContext};
 
 /// How a partial reward is paid out over an episode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
@@ -592,6 +593,16 @@ impl PartialSpec {
         });
         phi
     }
+}
+
+/// The checks every partial reward's configuration starts with: its base reward, the
+/// optional `R_t` and the scale `k`.
+pub(crate) fn validate_scale(base: BinaryConfig, r_t: Option<f32>, k: f32) -> Result<()> {
+    base.validate()?;
+    if let Some(r_t) = r_t {
+        finite("r_t", r_t)?;
+    }
+    non_negative("k", k)
 }
 
 /// Adds partial terms to the base terms under `mode`.

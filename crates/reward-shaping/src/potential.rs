@@ -16,8 +16,8 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{finite, non_negative};
-use crate::partial::{Closeness, PartialSpec, weight_table};
+use crate::error::finite;
+use crate::partial::{Closeness, PartialSpec, validate_scale, weight_table};
 use crate::{
     Aggregate, BinaryConfig, Error, ObjectMemory, Payout, RelationPrior, Result, Reward,
     RewardTerms, SightingRule, StepContext,
@@ -112,11 +112,7 @@ impl PotentialConfig {
     /// [`Error::InvalidConfig`] for a non-finite value, a negative `k`, a positive `m`, or
     /// `gamma` outside `(0, 1]`.
     pub fn validate(&self) -> Result<()> {
-        self.base().validate()?;
-        if let Some(r_t) = self.r_t {
-            finite("r_t", r_t)?;
-        }
-        non_negative("k", self.k)?;
+        validate_scale(self.base(), self.r_t, self.k)?;
         finite("m", self.m)?;
         finite("c", self.c)?;
         finite("gamma", self.gamma)?;
