@@ -63,13 +63,6 @@ impl Found {
     }
 }
 
-fn io(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
-    move |source| Error::Io {
-        path: path.to_owned(),
-        source,
-    }
-}
-
 /// Whether every weight of `model` is finite.
 pub fn weights_are_finite(model: &AnyModel) -> bool {
     struct Finite(bool);
@@ -117,16 +110,16 @@ pub fn save(
     let tmp = root.join(format!(".{name}.tmp"));
     let dir = root.join(&name);
     if tmp.exists() {
-        std::fs::remove_dir_all(&tmp).map_err(io(&tmp))?;
+        std::fs::remove_dir_all(&tmp).map_err(Error::io(&tmp))?;
     }
-    std::fs::create_dir_all(&tmp).map_err(io(&tmp))?;
+    std::fs::create_dir_all(&tmp).map_err(Error::io(&tmp))?;
     agents::checkpoint::save(model, &tmp.join("model"))?;
     let opt_path = tmp.join("optimizer.bpk");
     opt.save(&opt_path)
         .map_err(|e| Error::Checkpoint(format!("{}: {e}", opt_path.display())))?;
     let state_json = serde_json::to_string_pretty(state).expect("state serialises");
     write_atomic(&tmp.join("state.json"), state_json.as_bytes())?;
-    std::fs::rename(&tmp, &dir).map_err(io(&dir))?;
+    std::fs::rename(&tmp, &dir).map_err(Error::io(&dir))?;
     let latest = Latest {
         dir: name.clone(),
         state: *state,
@@ -139,7 +132,7 @@ pub fn save(
     )?;
     // Keep the two most recent checkpoints; drop what killed saves left half-written.
     let entries: Vec<PathBuf> = std::fs::read_dir(&root)
-        .map_err(io(&root))?
+        .map_err(Error::io(&root))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.is_dir())
         .collect();
@@ -152,7 +145,7 @@ pub fn save(
     for p in &entries {
         let n = file_name(p);
         if n.starts_with(".ep-") && n.ends_with(".tmp") {
-            std::fs::remove_dir_all(p).map_err(io(p))?;
+            std::fs::remove_dir_all(p).map_err(Error::io(p))?;
         }
     }
     let mut old: Vec<PathBuf> = entries
@@ -167,7 +160,7 @@ pub fn save(
     let keep = 1;
     if old.len() > keep {
         for p in &old[..old.len() - keep] {
-            std::fs::remove_dir_all(p).map_err(io(p))?;
+            std::fs::remove_dir_all(p).map_err(Error::io(p))?;
         }
     }
     Ok(dir)
@@ -182,7 +175,7 @@ pub fn latest(run: &Path) -> Result<Option<Found>> {
     if !path.exists() {
         return Ok(None);
     }
-    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+    let text = std::fs::read_to_string(&path).map_err(Error::io(&path))?;
     let l: Latest = serde_json::from_str(&text)
         .map_err(|e| Error::Checkpoint(format!("{}: {e}", path.display())))?;
     let dir = run.join("checkpoints").join(&l.dir);

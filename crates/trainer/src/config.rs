@@ -244,10 +244,7 @@ impl RunConfig {
     /// # Errors
     /// [`Error::Io`] or [`Error::Config`] naming the file and the bad field.
     pub fn load(path: &std::path::Path) -> Result<RunConfig> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-            path: path.to_owned(),
-            source,
-        })?;
+        let text = std::fs::read_to_string(path).map_err(Error::io(path))?;
         let cfg: RunConfig =
             toml::from_str(&text).map_err(|e| Error::Config(format!("{}: {e}", path.display())))?;
         cfg.validate()?;

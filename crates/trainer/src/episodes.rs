@@ -124,10 +124,7 @@ impl EpisodeSet {
     /// # Errors
     /// [`Error::Io`] or [`Error::Episodes`] naming the file and what is wrong.
     pub fn load(path: &Path) -> Result<EpisodeSet> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-            path: path.to_owned(),
-            source,
-        })?;
+        let text = std::fs::read_to_string(path).map_err(Error::io(path))?;
         let bad = |e: serde_json::Error| Error::Episodes(format!("{}: {e}", path.display()));
         let value: serde_json::Value = serde_json::from_str(&text).map_err(bad)?;
         let set = if value.is_array() {

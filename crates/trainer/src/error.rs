@@ -1,6 +1,6 @@
 //! The error type of the trainer.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Everything that can go wrong while configuring, training or evaluating.
 #[derive(Debug, thiserror::Error)]
@@ -52,3 +52,13 @@ pub enum Error {
 
 /// `Result` with this crate's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl Error {
+    /// Turns an I/O error on `path` into [`Error::Io`]: `.map_err(Error::io(path))`.
+    pub(crate) fn io(path: &Path) -> impl Fn(std::io::Error) -> Error + Copy + '_ {
+        move |source| Error::Io {
+            path: path.to_owned(),
+            source,
+        }
+    }
+}

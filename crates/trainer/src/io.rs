@@ -1,4 +1,5 @@
-//! Atomic file writes (a temporary file beside the target, then a rename).
+//! Atomic file writes (a temporary file beside the target, then a rename), and reads and
+//! removals of files that may not exist.
 
 use std::io::Write as _;
 use std::path::Path;
@@ -11,10 +12,7 @@ use crate::{Error, Result};
 /// # Errors
 /// [`Error::Io`] naming the file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let io = |source| Error::Io {
-        path: path.to_owned(),
-        source,
-    };
+    let io = Error::io(path);
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
@@ -32,6 +30,30 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     std::fs::rename(&tmp, path).map_err(io)
 }
 
+/// The text of `path`, or `None` when there is no such file.
+///
+/// # Errors
+/// [`Error::Io`] naming the file for any other failure.
+pub fn read_if_exists(path: &Path) -> Result<Option<String>> {
+    match std::fs::read_to_string(path) {
+        Ok(text) => Ok(Some(text)),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(Error::io(path)(e)),
+    }
+}
+
+/// Removes the file `path` if there is one.
+///
+/// # Errors
+/// [`Error::Io`] naming the file for any failure but its absence.
+pub fn remove_if_exists(path: &Path) -> Result<()> {
+    match std::fs::remove_file(path) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(Error::io(path)(e)),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -45,5 +67,21 @@ mod tests {
         assert_eq!(std::fs::read(&p).unwrap(), b"two");
         let n = std::fs::read_dir(p.parent().unwrap()).unwrap().count();
         assert_eq!(n, 1);
+    }
+
+    #[test]
+    fn missing_files_are_not_errors_but_other_failures_are() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.txt");
+        assert_eq!(read_if_exists(&p).unwrap(), None);
+        remove_if_exists(&p).unwrap();
+        std::fs::write(&p, "x").unwrap();
+        assert_eq!(read_if_exists(&p).unwrap().as_deref(), Some("x"));
+        remove_if_exists(&p).unwrap();
+        assert!(!p.exists());
+        // A folder is neither readable as text nor removable as a file.
+        let err = read_if_exists(dir.path()).unwrap_err().to_string();
+        assert!(err.contains(&dir.path().display().to_string()), "{err}");
+        assert!(remove_if_exists(dir.path()).is_err());
     }
 }

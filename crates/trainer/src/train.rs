@@ -33,7 +33,7 @@ use crate::config::RunConfig;
 use crate::env::{NavEnv, World};
 use crate::episodes::TrainSampler;
 use crate::grads::clip_global_norm;
-use crate::io::write_atomic;
+use crate::io::{read_if_exists, remove_if_exists, write_atomic};
 use crate::metrics::EpisodeResult;
 use crate::rollout::batched_returns_and_advantages;
 use crate::world::{load_world, reward_for};
@@ -59,6 +59,9 @@ pub struct TrainReport {
     /// The final checkpoint.
     pub checkpoint: PathBuf,
 }
+
+/// The training log's file name in a run folder.
+const LOG_FILE: &str = "train.jsonl";
 
 /// A line of the training log (`train.jsonl`), aggregated over the episodes since the last
 /// line.
@@ -243,15 +246,8 @@ fn worker_seed(seed: u64, rank: usize, resumes: u64) -> u64 {
 /// Keeps the lines of a run's log up to the checkpoint a resume starts from (a killed run may
 /// have logged past it, and its last line may be cut short), so the log reads as one run.
 fn trim_log(path: &Path, episodes: u64) -> Result<()> {
-    let text = match std::fs::read_to_string(path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
-        Err(source) => {
-            return Err(Error::Io {
-                path: path.to_owned(),
-                source,
-            });
-        }
+    let Some(text) = read_if_exists(path)? else {
+        return Ok(());
     };
     let mut kept = String::with_capacity(text.len());
     for line in text.lines() {
@@ -278,10 +274,7 @@ fn run(
 ) -> Result<TrainReport> {
     let started = Instant::now();
     let resume = state.is_some();
-    std::fs::create_dir_all(out).map_err(|source| Error::Io {
-        path: out.to_owned(),
-        source,
-    })?;
+    std::fs::create_dir_all(out).map_err(Error::io(out))?;
     write_atomic(&out.join("config.toml"), cfg.to_toml().as_bytes())?;
     let priors = Arc::new(Priors::load(data)?);
     let reward = reward_for(&cfg, data)?;
@@ -294,20 +287,11 @@ fn run(
             (model, adam_for(&cfg), TrainState::default())
         }
     };
-    let log_path = out.join("train.jsonl");
+    let log_path = out.join(LOG_FILE);
     match &state {
         Some(s) => trim_log(&log_path, s.state.episodes)?,
         // A fresh run: a log left by a run killed before its first checkpoint is stale.
-        None => match std::fs::remove_file(&log_path) {
-            Ok(()) => {}
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-            Err(source) => {
-                return Err(Error::Io {
-                    path: log_path,
-                    source,
-                });
-            }
-        },
+        None => remove_if_exists(&log_path)?,
     }
     let encoder = Encoder::for_config(priors.clone(), &model.config());
     let shared = Mutex::new(Shared {
@@ -625,15 +609,12 @@ fn monitor(
             .expect("a valid template"),
     );
     bar.set_position(counters.episodes.load(Ordering::SeqCst));
-    let log_path = out.join("train.jsonl");
+    let log_path = out.join(LOG_FILE);
     let mut log = std::fs::OpenOptions::new()
         .create(true)
         .append(true)
         .open(&log_path)
-        .map_err(|source| Error::Io {
-            path: log_path.clone(),
-            source,
-        })?;
+        .map_err(Error::io(&log_path))?;
     let mut w = Window::default();
     let mut window_start = (Instant::now(), counters.frames.load(Ordering::SeqCst));
     let mut next_log = (progress.episodes / cfg.train.log_every + 1) * cfg.train.log_every;
@@ -697,10 +678,7 @@ fn monitor(
                 "{}",
                 serde_json::to_string(&line).expect("a log line serialises")
             )
-            .map_err(|source| Error::Io {
-                path: log_path.clone(),
-                source,
-            })?;
+            .map_err(Error::io(&log_path))?;
             w = Window::default();
             window_start = (Instant::now(), frames);
             next_log = (done / cfg.train.log_every + 1) * cfg.train.log_every;
