@@ -442,7 +442,6 @@ fn worker(
         actions.clear();
         rewards.clear();
         dones.clear();
-        acting_values.clear();
         for _ in 0..cfg.a3c.rollout {
             for (i, env) in envs.iter().enumerate() {
                 ctx.encoder
@@ -453,7 +452,8 @@ fn worker(
             rollout.push(&inputs, &starts);
             let out = actor.forward(&inputs, state);
             let acts = sample_actions(&out.logits, &mut rng);
-            acting_values.extend(agents::to_vec(out.value));
+            // Kept as tensors: read back once per rollout, not once per step.
+            acting_values.push(out.value);
             state = out.state;
             let mut any_done = false;
             for (i, env) in envs.iter_mut().enumerate() {
@@ -504,9 +504,10 @@ fn worker(
         // resets of step 0, which `rollout.starts` replays) and sees the same dropout masks.
         let unrolled = local.unroll(&rollout, start_state);
         let values = agents::to_vec(unrolled.values.clone());
+        let acting = agents::to_vec(Tensor::cat(std::mem::take(&mut acting_values), 0));
         let value_gap = values
             .iter()
-            .zip(&acting_values)
+            .zip(&acting)
             .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
         let (returns, advantages) = batched_returns_and_advantages(
             &rewards,
