@@ -58,7 +58,7 @@ pub use models::{
     A3c, A3cConfig, Gcn, GcnConfig, InnerGradient, MjolnirO, MjolnirOConfig, MjolnirR,
     MjolnirRConfig, Savn, SavnConfig, Tcn,
 };
-pub use params::{ParamEntry, parameters};
+pub use params::{ParamEntry, all_finite, parameters};
 pub use priors::{
     ADJACENCY_FILE, GCN_PROXIES, GLOVE_DIM, GLOVE_GCN_FILE, GLOVE_V1_FILE, Graph, GraphKind,
     Priors, cosine, normalize_adj,

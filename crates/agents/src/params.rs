@@ -50,9 +50,50 @@ impl ModuleVisitor for Lister {
     }
 }
 
+/// Whether every value of every float parameter of `module` is finite (no NaN, no infinity):
+/// a diverged model fails it.
+pub fn all_finite<M: Module>(module: &M) -> bool {
+    struct Finite(bool);
+    impl ModuleVisitor for Finite {
+        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+            if self.0 {
+                self.0 = crate::to_vec(param.val()).iter().all(|x| x.is_finite());
+            }
+        }
+    }
+    let mut v = Finite(true);
+    module.visit(&mut v);
+    v.0
+}
+
 /// Every float parameter of `module`, in visiting order.
 pub fn parameters<M: Module>(module: &M) -> Vec<ParamEntry> {
     let mut v = Lister::default();
     module.visit(&mut v);
     v.out
+}
+
+#[cfg(test)]
+mod tests {
+    use burn::nn::LinearConfig;
+
+    use super::*;
+
+    #[test]
+    fn one_non_finite_value_anywhere_fails_all_finite() {
+        let dev = Device::flex();
+        let mut l = LinearConfig::new(2, 2).init(&dev);
+        assert!(all_finite(&l));
+        assert_eq!(parameters(&l).len(), 2);
+        l.bias = Some(Param::from_tensor(Tensor::from_data(
+            [0.0f32, f32::NAN],
+            &dev,
+        )));
+        assert!(!all_finite(&l));
+        l.bias = Some(Param::from_tensor(Tensor::from_data(
+            [0.0f32, f32::INFINITY],
+            &dev,
+        )));
+        assert!(!all_finite(&l));
+    }
 }

@@ -14,7 +14,6 @@
 use std::path::{Path, PathBuf};
 
 use agents::AnyModel;
-use agents::burn::module::{ModuleVisitor, Param};
 use agents::burn::optim::ModuleOptimizer;
 use agents::burn::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -63,21 +62,6 @@ impl Found {
     }
 }
 
-/// Whether every weight of `model` is finite.
-pub fn weights_are_finite(model: &AnyModel) -> bool {
-    struct Finite(bool);
-    impl ModuleVisitor for Finite {
-        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-            if self.0 {
-                self.0 = agents::to_vec(param.val()).iter().all(|x| x.is_finite());
-            }
-        }
-    }
-    let mut v = Finite(true);
-    model.visit(&mut v);
-    v.0
-}
-
 /// Writes a checkpoint of `model` and `opt` into `run/checkpoints/` and returns its folder,
 /// `ep-NNNNNNNNN` (episodes trained), with a suffix `-001`, `-002`, … when a folder of that
 /// name exists already (a resumed run that trained no further), so that the folder
@@ -92,7 +76,7 @@ pub fn save(
     opt: &ModuleOptimizer,
     state: &TrainState,
 ) -> Result<PathBuf> {
-    if !weights_are_finite(model) {
+    if !agents::all_finite(model) {
         return Err(Error::Diverged(format!(
             "the model has NaN or infinite weights after {} episodes; no checkpoint was written",
             state.episodes
@@ -316,7 +300,7 @@ mod tests {
             episodes: 5,
             ..TrainState::default()
         };
-        assert!(weights_are_finite(&model));
+        assert!(agents::all_finite(&model));
         let first = save(dir.path(), &model, &opt, &state).unwrap();
         let stale = dir.path().join("checkpoints/.ep-000000003.tmp");
         std::fs::create_dir_all(&stale).unwrap();
@@ -334,7 +318,7 @@ mod tests {
         let grads = GradientsParams::from_grads(loss.backward(), &model);
         let mut opt = opt;
         let broken = opt.step(1e-3, model, grads);
-        assert!(!weights_are_finite(&broken));
+        assert!(!agents::all_finite(&broken));
         let later = TrainState {
             episodes: 9,
             ..state
