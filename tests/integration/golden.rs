@@ -8,12 +8,9 @@
 //! `cargo test --release -p nav-tests golden -- --nocapture`, check that the change explains
 //! the difference, and paste the printed digest here.
 
-use std::sync::Arc;
-
-use nav_tests::{data, small_world};
+use nav_tests::{reward_of, small_world};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use reward_shaping::RewardConfig;
 use scene_core::Action;
 use trainer::env::NavEnv;
 use trainer::episodes::TrainSampler;
@@ -30,11 +27,7 @@ fn digest(bytes: &[u8]) -> u64 {
 fn rollout() -> u64 {
     let dir = tempfile::tempdir().unwrap();
     let (cfg, world) = small_world(dir.path());
-    let prior = Arc::new(cfg.prior.load(data(), cfg.scenes.split).unwrap());
-    let reward = serde_json::from_str::<RewardConfig>(r#"{"kind": "depth"}"#)
-        .unwrap()
-        .build(&prior)
-        .unwrap();
+    let reward = reward_of(&cfg, "depth");
     let targets = |room| cfg.scenes.targets.targets(room);
     let mut sampler = TrainSampler::new(world.tasks(), &targets, 7).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(7);

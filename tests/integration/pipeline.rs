@@ -4,8 +4,8 @@ use std::sync::Arc;
 
 use agents::burn::prelude::*;
 use agents::{ActorCritic, AnyConfig, Encoder, Inputs, ModelKind, Preset, Priors};
-use nav_tests::{data, small_world};
-use reward_shaping::{RewardConfig, TargetSet};
+use nav_tests::{data, reward_of, small_world};
+use reward_shaping::TargetSet;
 use scene_core::{Action, ObjectType, RoomType};
 use trainer::env::NavEnv;
 
@@ -13,11 +13,7 @@ use trainer::env::NavEnv;
 fn one_step_through_every_layer() {
     let dir = tempfile::tempdir().unwrap();
     let (cfg, world) = small_world(dir.path());
-    let prior = Arc::new(cfg.prior.load(data(), cfg.scenes.split).unwrap());
-    let reward = serde_json::from_str::<RewardConfig>(r#"{"kind": "depth"}"#)
-        .unwrap()
-        .build(&prior)
-        .unwrap();
+    let reward = reward_of(&cfg, "depth");
     let task = &world.tasks()[0];
     let target = ObjectType::Toaster;
     assert!(

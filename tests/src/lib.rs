@@ -55,3 +55,15 @@ pub fn world_of(
         .expect("FloorPlan1 prepares");
     (cfg, world)
 }
+
+/// The reward `kind` (with its defaults) as a run with `cfg` builds it
+/// ([`trainer::world::reward_for`]: Pr(t | p) from the configured prior).
+///
+/// # Panics
+/// When `kind` is not a reward kind or its prior cannot be loaded.
+pub fn reward_of(cfg: &trainer::config::RunConfig, kind: &str) -> reward_shaping::AnyReward {
+    let mut cfg = cfg.clone();
+    cfg.reward =
+        serde_json::from_value(serde_json::json!({ "kind": kind })).expect("a reward kind");
+    trainer::world::reward_for(&cfg, data()).expect("the reward builds")
+}
