@@ -33,6 +33,7 @@ mod nav;
 pub mod npy;
 mod object;
 mod object_type;
+pub mod progress;
 mod room;
 mod scene;
 #[cfg(feature = "test-support")]
@@ -50,6 +51,7 @@ pub use nav::{
     NavConfig, Pose, Rotation, Transition, step,
 };
 pub use object::{ObbSource, OrientedBox, SceneObject};
+pub use progress::{Progress, Silent};
 pub use object_type::{NUM_OBJECT_TYPES, ObjectType, UnknownObjectType};
 pub use room::{RoomType, SceneId, Split, SplitPart};
 pub use scene::{Scene, SceneSummary};
