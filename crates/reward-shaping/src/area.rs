@@ -2,14 +2,11 @@
 //! `k' = k · (1 − sqrt(A1 / A2))`, `A1` the object's box area at its first sighting in the
 //! episode and `A2` the current one, for the target (Pr = 1) and its parents.
 
-use std::sync::Arc;
-
 use serde::{Deserialize, Serialize};
 
-use crate::partial::{Closeness, PartialSpec, combine, validate_scale, weight_table};
 use crate::{
-    Aggregate, BinaryConfig, Error, ObjectMemory, Payout, PenaltyMode, RelationPrior, Result,
-    Reward, RewardTerms, SightingRule, StepContext,
+    Aggregate, BinaryConfig, Error, Measure, PartialConfig, PartialReward, PartialSettings, Payout,
+    PenaltyMode, Result, SightingRule,
 };
 
 /// `k' / k = clamp(1 − sqrt(A1 / A2), 0, 1)`: 0 at first sight, approaching 1 as the box grows.
@@ -19,7 +16,7 @@ use crate::{
 /// ```
 #[inline]
 pub fn area_factor(first: f32, current: f32) -> f32 {
-    Closeness::Area.factor(current, first)
+    Measure::Area.factor(current, first)
 }
 
 /// Configuration of [`AreaReward`].
@@ -74,16 +71,13 @@ impl AreaConfig {
     /// `R_t`: [`Self::r_t`] if set, else `success`.
     #[inline]
     pub fn target_reward(&self) -> f32 {
-        self.r_t.unwrap_or(self.success)
+        self.settings().target_reward()
     }
 
     /// The base reward.
     #[inline]
     pub fn base(&self) -> BinaryConfig {
-        BinaryConfig {
-            step_penalty: self.step_penalty,
-            success: self.success,
-        }
+        self.settings().base
     }
 
     /// Checks the values.
@@ -92,7 +86,31 @@ impl AreaConfig {
     /// [`Error::InvalidConfig`] for a non-finite value, a negative `k`, or the `first-sight`
     /// payout (which would never pay).
     pub fn validate(&self) -> Result<()> {
-        validate_scale(self.base(), self.r_t, self.k)?;
+        self.validate_all()
+    }
+}
+
+impl PartialConfig for AreaConfig {
+    fn settings(&self) -> PartialSettings {
+        PartialSettings {
+            base: BinaryConfig {
+                step_penalty: self.step_penalty,
+                success: self.success,
+            },
+            r_t: self.r_t,
+            k: self.k,
+            measure: Measure::Area,
+            payout: self.payout,
+            aggregate: self.aggregate,
+            sighting: self.sighting,
+            max_distance: None,
+            target: self.target,
+            parents: self.parents,
+            penalty: self.penalty,
+        }
+    }
+
+    fn validate_own(&self) -> Result<()> {
         if self.payout == Payout::FirstSight {
             return Err(Error::config(
                 "payout",
@@ -120,55 +138,13 @@ impl AreaConfig {
 /// assert!((t.partial_target - 0.5 / 3.0).abs() < 1e-6);
 /// # Ok::<(), reward_shaping::Error>(())
 /// ```
-#[derive(Debug, Clone)]
-pub struct AreaReward {
-    cfg: AreaConfig,
-    spec: PartialSpec,
-}
-
-impl AreaReward {
-    /// The reward of a validated configuration, with Pr from `prior`.
-    ///
-    /// # Errors
-    /// As [`AreaConfig::validate`].
-    pub fn new(cfg: AreaConfig, prior: Arc<RelationPrior>) -> Result<Self> {
-        cfg.validate()?;
-        let spec = PartialSpec::new(
-            cfg.target_reward() * cfg.k,
-            Closeness::Area,
-            cfg.payout,
-            cfg.aggregate,
-            cfg.sighting,
-            None,
-            weight_table(&prior, cfg.target, cfg.parents),
-        );
-        Ok(AreaReward { cfg, spec })
-    }
-
-    /// Its configuration.
-    pub fn config(&self) -> &AreaConfig {
-        &self.cfg
-    }
-}
-
-impl Reward for AreaReward {
-    type Memory = ObjectMemory;
-
-    #[inline]
-    fn step(&self, memory: &mut ObjectMemory, ctx: &StepContext<'_>) -> RewardTerms {
-        let partial = self.spec.step(memory, ctx);
-        combine(self.cfg.base().base(ctx), partial, self.cfg.penalty)
-    }
-
-    fn reset(&self, memory: &mut ObjectMemory) {
-        memory.clear();
-    }
-}
+pub type AreaReward = PartialReward<AreaConfig>;
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::partial::test_util::*;
+    use crate::{Reward, RewardTerms};
     use approx::assert_relative_eq;
     use proptest::prelude::*;
     use scene_core::ObjectType::*;

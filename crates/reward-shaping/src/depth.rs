@@ -2,15 +2,12 @@
 //! `k'(d) = k · (m·d + c)` clamped to `[0, k]`, `d` the mean depth inside the object's box, for
 //! the target (Pr = 1) and its parents.
 
-use std::sync::Arc;
-
 use serde::{Deserialize, Serialize};
 
 use crate::error::finite;
-use crate::partial::{Closeness, PartialSpec, combine, validate_scale, weight_table};
 use crate::{
-    Aggregate, BinaryConfig, Error, ObjectMemory, Payout, PenaltyMode, RelationPrior, Result,
-    Reward, RewardTerms, SightingRule, StepContext,
+    Aggregate, BinaryConfig, Error, Measure, PartialConfig, PartialReward, PartialSettings, Payout,
+    PenaltyMode, Result, SightingRule,
 };
 
 /// `k'(d) / k = clamp(m·d + c, 0, 1)`: 1 at `d ≤ (1 − c)/m`, falling linearly to 0 at
@@ -82,16 +79,13 @@ impl DepthConfig {
     /// `R_t`: [`Self::r_t`] if set, else `success`.
     #[inline]
     pub fn target_reward(&self) -> f32 {
-        self.r_t.unwrap_or(self.success)
+        self.settings().target_reward()
     }
 
     /// The base reward.
     #[inline]
     pub fn base(&self) -> BinaryConfig {
-        BinaryConfig {
-            step_penalty: self.step_penalty,
-            success: self.success,
-        }
+        self.settings().base
     }
 
     /// Checks the values.
@@ -100,7 +94,34 @@ impl DepthConfig {
     /// [`Error::InvalidConfig`] for a non-finite value, a negative `k` or a positive `m` (the
     /// reward must not grow with distance).
     pub fn validate(&self) -> Result<()> {
-        validate_scale(self.base(), self.r_t, self.k)?;
+        self.validate_all()
+    }
+}
+
+impl PartialConfig for DepthConfig {
+    fn settings(&self) -> PartialSettings {
+        PartialSettings {
+            base: BinaryConfig {
+                step_penalty: self.step_penalty,
+                success: self.success,
+            },
+            r_t: self.r_t,
+            k: self.k,
+            measure: Measure::Depth {
+                m: self.m,
+                c: self.c,
+            },
+            payout: self.payout,
+            aggregate: self.aggregate,
+            sighting: self.sighting,
+            max_distance: None,
+            target: self.target,
+            parents: self.parents,
+            penalty: self.penalty,
+        }
+    }
+
+    fn validate_own(&self) -> Result<()> {
         finite("m", self.m)?;
         finite("c", self.c)?;
         if self.m > 0.0 {
@@ -130,55 +151,13 @@ impl DepthConfig {
 /// assert!((t.partial_target - 5.0 * 0.1 * 0.7).abs() < 1e-6);
 /// # Ok::<(), reward_shaping::Error>(())
 /// ```
-#[derive(Debug, Clone)]
-pub struct DepthReward {
-    cfg: DepthConfig,
-    spec: PartialSpec,
-}
-
-impl DepthReward {
-    /// The reward of a validated configuration, with Pr from `prior`.
-    ///
-    /// # Errors
-    /// As [`DepthConfig::validate`].
-    pub fn new(cfg: DepthConfig, prior: Arc<RelationPrior>) -> Result<Self> {
-        cfg.validate()?;
-        let spec = PartialSpec::new(
-            cfg.target_reward() * cfg.k,
-            Closeness::Depth { m: cfg.m, c: cfg.c },
-            cfg.payout,
-            cfg.aggregate,
-            cfg.sighting,
-            None,
-            weight_table(&prior, cfg.target, cfg.parents),
-        );
-        Ok(DepthReward { cfg, spec })
-    }
-
-    /// Its configuration.
-    pub fn config(&self) -> &DepthConfig {
-        &self.cfg
-    }
-}
-
-impl Reward for DepthReward {
-    type Memory = ObjectMemory;
-
-    #[inline]
-    fn step(&self, memory: &mut ObjectMemory, ctx: &StepContext<'_>) -> RewardTerms {
-        let partial = self.spec.step(memory, ctx);
-        combine(self.cfg.base().base(ctx), partial, self.cfg.penalty)
-    }
-
-    fn reset(&self, memory: &mut ObjectMemory) {
-        memory.clear();
-    }
-}
+pub type DepthReward = PartialReward<DepthConfig>;
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::partial::test_util::*;
+    use crate::{Reward, RewardTerms};
     use approx::assert_relative_eq;
     use proptest::prelude::*;
     use scene_core::ObjectType::*;

@@ -81,8 +81,8 @@ pub use error::{Error, Result};
 pub use geodesic::{GeodesicConfig, GeodesicMemory, GeodesicReward};
 pub use parent::{ParentConfig, ParentReward};
 pub use partial::{
-    Aggregate, DEFAULT_OBJECT_CAPACITY, MAX_OBJECT_INDEX, ObjectMemory, Payout, PenaltyMode,
-    SightingRule,
+    Aggregate, DEFAULT_OBJECT_CAPACITY, MAX_OBJECT_INDEX, Measure, ObjectMemory, PartialConfig,
+    PartialReward, PartialSettings, Payout, PenaltyMode, SightingRule,
 };
 pub use potential::{Phi, PotentialConfig, PotentialMemory, PotentialReward};
 pub use prior::{DeriveOptions, JsonOptions, RelationPrior, UnknownNames};

@@ -1,15 +1,12 @@
 //! `parent` (r_base): MJOLNIR's partial reward `R_p = R_t · Pr(t | p) · k` for seeing a parent
 //! of the target, once per parent instance per episode.
 
-use std::sync::Arc;
-
 use serde::{Deserialize, Serialize};
 
 use crate::error::finite;
-use crate::partial::{Closeness, PartialSpec, combine, validate_scale, weight_table};
 use crate::{
-    Aggregate, BinaryConfig, Error, ObjectMemory, Payout, PenaltyMode, RelationPrior, Result,
-    Reward, RewardTerms, SightingRule, StepContext,
+    Aggregate, BinaryConfig, Error, Measure, PartialConfig, PartialReward, PartialSettings, Payout,
+    PenaltyMode, Result, SightingRule,
 };
 
 /// Configuration of [`ParentReward`].
@@ -61,16 +58,13 @@ impl ParentConfig {
     /// `R_t`: [`Self::r_t`] if set, else `success`.
     #[inline]
     pub fn target_reward(&self) -> f32 {
-        self.r_t.unwrap_or(self.success)
+        self.settings().target_reward()
     }
 
     /// The base reward.
     #[inline]
     pub fn base(&self) -> BinaryConfig {
-        BinaryConfig {
-            step_penalty: self.step_penalty,
-            success: self.success,
-        }
+        self.settings().base
     }
 
     /// Checks the values.
@@ -79,7 +73,33 @@ impl ParentConfig {
     /// [`Error::InvalidConfig`] for a non-finite value, a negative `k` or a non-positive
     /// `max_distance`.
     pub fn validate(&self) -> Result<()> {
-        validate_scale(self.base(), self.r_t, self.k)?;
+        self.validate_all()
+    }
+}
+
+impl PartialConfig for ParentConfig {
+    fn settings(&self) -> PartialSettings {
+        PartialSettings {
+            base: BinaryConfig {
+                step_penalty: self.step_penalty,
+                success: self.success,
+            },
+            r_t: self.r_t,
+            k: self.k,
+            measure: Measure::Constant,
+            // Distance-free: `new-best` and `first-sight` are the same, paying once.
+            payout: Payout::FirstSight,
+            aggregate: self.aggregate,
+            sighting: self.sighting,
+            max_distance: self.max_distance,
+            // The target itself earns no partial reward under r_base.
+            target: false,
+            parents: true,
+            penalty: self.penalty,
+        }
+    }
+
+    fn validate_own(&self) -> Result<()> {
         if let Some(d) = self.max_distance {
             finite("max_distance", d)?;
             if d <= 0.0 {
@@ -109,54 +129,12 @@ impl ParentConfig {
 /// assert!(r.step(&mut m, &ctx).partial_parents.abs() < 1e-6, "once per instance");
 /// # Ok::<(), reward_shaping::Error>(())
 /// ```
-#[derive(Debug, Clone)]
-pub struct ParentReward {
-    cfg: ParentConfig,
-    spec: PartialSpec,
-}
-
-impl ParentReward {
-    /// The reward of a validated configuration, with Pr from `prior`.
-    ///
-    /// # Errors
-    /// As [`ParentConfig::validate`].
-    pub fn new(cfg: ParentConfig, prior: Arc<RelationPrior>) -> Result<Self> {
-        cfg.validate()?;
-        let spec = PartialSpec::new(
-            cfg.target_reward() * cfg.k,
-            Closeness::Constant,
-            Payout::FirstSight,
-            cfg.aggregate,
-            cfg.sighting,
-            cfg.max_distance,
-            weight_table(&prior, false, true),
-        );
-        Ok(ParentReward { cfg, spec })
-    }
-
-    /// Its configuration.
-    pub fn config(&self) -> &ParentConfig {
-        &self.cfg
-    }
-}
-
-impl Reward for ParentReward {
-    type Memory = ObjectMemory;
-
-    #[inline]
-    fn step(&self, memory: &mut ObjectMemory, ctx: &StepContext<'_>) -> RewardTerms {
-        let partial = self.spec.step(memory, ctx);
-        combine(self.cfg.base().base(ctx), partial, self.cfg.penalty)
-    }
-
-    fn reset(&self, memory: &mut ObjectMemory) {
-        memory.clear();
-    }
-}
+pub type ParentReward = PartialReward<ParentConfig>;
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Reward;
     use crate::partial::test_util::*;
     use approx::assert_relative_eq;
     use proptest::prelude::*;

@@ -16,8 +16,9 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
+use crate::Measure;
 use crate::error::finite;
-use crate::partial::{Closeness, PartialSpec, validate_scale, weight_table};
+use crate::partial::{PartialSpec, validate_scale, weight_table};
 use crate::{
     Aggregate, BinaryConfig, Error, ObjectMemory, Payout, RelationPrior, Result, Reward,
     RewardTerms, SightingRule, StepContext,
@@ -172,8 +173,8 @@ impl PotentialReward {
     pub fn new(cfg: PotentialConfig, prior: Arc<RelationPrior>) -> Result<Self> {
         cfg.validate()?;
         let closeness = match cfg.phi {
-            Phi::Depth => Closeness::Depth { m: cfg.m, c: cfg.c },
-            Phi::Area => Closeness::Area,
+            Phi::Depth => Measure::Depth { m: cfg.m, c: cfg.c },
+            Phi::Area => Measure::Area,
         };
         let spec = PartialSpec::new(
             cfg.target_reward() * cfg.k,
