@@ -51,7 +51,7 @@ pub use nav::{
     NavConfig, Pose, Rotation, Transition, step,
 };
 pub use object::{ObbSource, OrientedBox, SceneObject};
-pub use progress::{Progress, Silent};
 pub use object_type::{NUM_OBJECT_TYPES, ObjectType, UnknownObjectType};
+pub use progress::{Progress, Silent};
 pub use room::{RoomType, SceneId, Split, SplitPart};
 pub use scene::{Scene, SceneSummary};
