@@ -20,8 +20,8 @@ impl AssetDb {
     /// Parses the ProcTHOR asset database (`{objectType: [{assetId, boundingBox}, ...]}`).
     ///
     /// # Errors
-    /// [`Error::Io`] or [`Error::Json`] when the file cannot be read or parsed, and
-    /// [`Error::InvalidField`] for an entry without a usable box.
+    /// [`crate::Error::Io`] or [`crate::Error::Json`] when the file cannot be read or parsed,
+    /// and [`crate::Error::InvalidField`] for an entry without a usable box.
     pub fn load(path: &Path) -> Result<Self> {
         let text = read_text(path)?;
         let v: Value = parse_json(&text, path)?;
