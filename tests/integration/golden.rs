@@ -8,12 +8,12 @@
 //! `cargo test --release -p nav-tests golden -- --nocapture`, check that the change explains
 //! the difference, and paste the printed digest here.
 
+use nav_env::NavEnv;
+use nav_env::episodes::TrainSampler;
 use nav_tests::{reward_of, small_world};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use scene_core::Action;
-use trainer::env::NavEnv;
-use trainer::episodes::TrainSampler;
 
 const GOLDEN_ROLLOUT: u64 = 0x0e05_04a5_81a1_bab2;
 

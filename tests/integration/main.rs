@@ -4,6 +4,7 @@
     reason = "test helpers may panic: a failed setup is a failed test"
 )]
 
+mod baselines;
 mod golden;
 mod pipeline;
 mod scenes;

@@ -4,10 +4,10 @@ use std::sync::Arc;
 
 use agents::burn::prelude::*;
 use agents::{ActorCritic, AnyConfig, Encoder, Inputs, ModelKind, Preset, Priors};
+use nav_env::NavEnv;
 use nav_tests::{data, reward_of, small_world};
 use reward_shaping::TargetSet;
 use scene_core::{Action, ObjectType, RoomType};
-use trainer::env::NavEnv;
 
 #[test]
 fn one_step_through_every_layer() {

@@ -3,10 +3,11 @@
 
 use std::path::Path;
 
+use nav_env::episodes::generate;
 use nav_tests::{data, world_of};
+use scene_core::Silent;
 use scene_core::{Split, SplitPart};
 use trainer::config::RunConfig;
-use trainer::episodes::generate;
 use trainer::eval::{EvalOverrides, evaluate_run};
 use trainer::train::{resume, train};
 
@@ -51,10 +52,9 @@ fn episode_file(dir: &Path) -> std::path::PathBuf {
 
 fn success(run: &Path, episodes: &Path) -> f64 {
     let overrides = EvalOverrides {
-        progress: false,
         ..EvalOverrides::default()
     };
-    evaluate_run(run, data(), Some(episodes), &overrides)
+    evaluate_run(run, data(), Some(episodes), &overrides, &Silent)
         .unwrap()
         .0
         .summary
@@ -67,9 +67,9 @@ fn a_short_run_beats_the_untrained_policy() {
     let dir = tempfile::tempdir().unwrap();
     let eps = episode_file(dir.path());
     let untrained = dir.path().join("untrained");
-    train(&fast(dir.path(), 0), data(), &untrained).unwrap();
+    train(&fast(dir.path(), 0), data(), &untrained, &Silent).unwrap();
     let trained = dir.path().join("trained");
-    let report = train(&fast(dir.path(), 8_000), data(), &trained).unwrap();
+    let report = train(&fast(dir.path(), 8_000), data(), &trained, &Silent).unwrap();
     assert!(report.episodes >= 8_000);
     let (before, after) = (success(&untrained, &eps), success(&trained, &eps));
     // Measured over seeds 1-3: untrained about 20 %, trained 67-76 %.
@@ -87,7 +87,7 @@ fn a_killed_run_resumes_from_its_last_checkpoint() {
     let run = dir.path().join("run");
     let mut cfg = fast(dir.path(), 3000);
     cfg.a3c.workers = 1;
-    train(&cfg, data(), &run).unwrap();
+    train(&cfg, data(), &run, &Silent).unwrap();
     // Put the run back into the state a kill between episodes 2000 and 3000 leaves behind:
     // the checkpoint at 2000 is the latest.
     let ckpts = run.join("checkpoints");
@@ -109,12 +109,12 @@ fn a_killed_run_resumes_from_its_last_checkpoint() {
     assert!(found.state.episodes >= 2000 && found.state.episodes < 3000);
     // A fresh start into the same folder is refused; --resume continues.
     assert!(
-        train(&cfg, data(), &run)
+        train(&cfg, data(), &run, &Silent)
             .unwrap_err()
             .to_string()
             .contains("--resume")
     );
-    let report = resume(data(), &run, None).unwrap();
+    let report = resume(data(), &run, None, &Silent).unwrap();
     assert!(report.episodes >= 3000);
     assert!(report.updates > found.state.updates);
     let last = trainer::checkpoint::latest(&run).unwrap().unwrap();
@@ -129,7 +129,7 @@ fn one_worker_runs_are_deterministic() {
     cfg.a3c.workers = 1;
     // Parameter ids are random per process, so compare what the weights compute.
     let digest = |cfg: &RunConfig, run: &Path| {
-        train(cfg, data(), run).unwrap();
+        train(cfg, data(), run, &Silent).unwrap();
         let found = trainer::checkpoint::latest(run).unwrap().unwrap();
         let dev = agents::burn::prelude::Device::flex();
         let (model, _) = agents::checkpoint::load(&found.model(), &dev).unwrap();
@@ -166,7 +166,7 @@ fn every_model_trains_and_evaluates_with_every_reward() {
     let dir = tempfile::tempdir().unwrap();
     let eps = episode_file(dir.path());
     // A short episode set: the first 8 episodes.
-    let mut set = trainer::episodes::EpisodeSet::load(&eps).unwrap();
+    let mut set = nav_env::episodes::EpisodeSet::load(&eps).unwrap();
     set.episodes.truncate(8);
     let short = dir.path().join("short.json");
     set.save(&short).unwrap();
@@ -188,14 +188,13 @@ fn every_model_trains_and_evaluates_with_every_reward() {
             cfg.a3c.workers = 1;
             cfg.reward = serde_json::from_value(serde_json::json!({ "kind": reward })).unwrap();
             let run = dir.path().join(format!("{kind}-{reward}"));
-            let report =
-                train(&cfg, data(), &run).unwrap_or_else(|e| panic!("{kind} with {reward}: {e}"));
+            let report = train(&cfg, data(), &run, &Silent)
+                .unwrap_or_else(|e| panic!("{kind} with {reward}: {e}"));
             assert!(report.episodes >= 24, "{kind} with {reward}");
             let overrides = EvalOverrides {
-                progress: false,
                 ..EvalOverrides::default()
             };
-            let (r, _) = evaluate_run(&run, data(), Some(&short), &overrides).unwrap();
+            let (r, _) = evaluate_run(&run, data(), Some(&short), &overrides, &Silent).unwrap();
             assert_eq!(r.results.len(), 8, "{kind} with {reward}");
             assert!(r.results.iter().all(|e| e.reward.is_finite()));
         }
@@ -208,7 +207,7 @@ fn a_diverging_run_stops_and_keeps_its_last_checkpoint() {
     let run = dir.path().join("run");
     let mut cfg = fast(dir.path(), 200);
     cfg.a3c.workers = 1;
-    train(&cfg, data(), &run).unwrap();
+    train(&cfg, data(), &run, &Silent).unwrap();
     let before = trainer::checkpoint::latest(&run).unwrap().unwrap();
     let weights = std::fs::read(before.dir.join("model.bpk")).unwrap();
     // Resume with an absurd learning rate: the weights blow up within a few updates.
@@ -216,7 +215,7 @@ fn a_diverging_run_stops_and_keeps_its_last_checkpoint() {
     saved.a3c.lr = 1e30;
     saved.a3c.max_grad_norm = 0.0;
     std::fs::write(run.join("config.toml"), saved.to_toml()).unwrap();
-    let err = resume(data(), &run, Some(2000)).unwrap_err();
+    let err = resume(data(), &run, Some(2000), &Silent).unwrap_err();
     assert!(matches!(err, trainer::Error::Diverged(_)), "{err}");
     assert!(err.to_string().contains("last good checkpoint"));
     let after = trainer::checkpoint::latest(&run).unwrap().unwrap();

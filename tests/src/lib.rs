@@ -34,7 +34,7 @@ pub fn all_scenes() -> &'static [Scene] {
 ///
 /// # Panics
 /// When the scene cannot be prepared.
-pub fn small_world(dir: &std::path::Path) -> (trainer::config::RunConfig, trainer::env::World) {
+pub fn small_world(dir: &std::path::Path) -> (trainer::config::RunConfig, nav_env::SceneSet) {
     world_of(dir, "FloorPlan1")
 }
 
@@ -46,18 +46,18 @@ pub fn small_world(dir: &std::path::Path) -> (trainer::config::RunConfig, traine
 pub fn world_of(
     dir: &std::path::Path,
     scene: &str,
-) -> (trainer::config::RunConfig, trainer::env::World) {
+) -> (trainer::config::RunConfig, nav_env::SceneSet) {
     let mut cfg = trainer::config::RunConfig::default();
     cfg.perception.resolution = 64;
     cfg.scenes.prepared_dir = dir.to_owned();
     cfg.scenes.train = vec![scene.parse().expect("a scene name")];
-    let world = trainer::world::load_world(&cfg, data(), &cfg.scenes.train, false)
+    let world = trainer::setup::load_scenes(&cfg, data(), &cfg.scenes.train, &scene_core::Silent)
         .expect("FloorPlan1 prepares");
     (cfg, world)
 }
 
 /// The reward `kind` (with its defaults) as a run with `cfg` builds it
-/// ([`trainer::world::reward_for`]: Pr(t | p) from the configured prior).
+/// ([`trainer::setup::reward_for`]: Pr(t | p) from the configured prior).
 ///
 /// # Panics
 /// When `kind` is not a reward kind or its prior cannot be loaded.
@@ -65,5 +65,5 @@ pub fn reward_of(cfg: &trainer::config::RunConfig, kind: &str) -> reward_shaping
     let mut cfg = cfg.clone();
     cfg.reward =
         serde_json::from_value(serde_json::json!({ "kind": kind })).expect("a reward kind");
-    trainer::world::reward_for(&cfg, data()).expect("the reward builds")
+    trainer::setup::reward_for(&cfg, data()).expect("the reward builds")
 }

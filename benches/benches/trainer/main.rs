@@ -13,13 +13,14 @@ use std::time::Duration;
 use agents::{ModelKind, Preset};
 use benches::data_dir;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use nav_env::{NavEnv, Transitions, VecEnv};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use reward_shaping::{RelationPrior, RewardConfig};
+use scene_core::Silent;
 use scene_core::{Action, ObjectType};
 use trainer::config::RunConfig;
-use trainer::env::NavEnv;
-use trainer::world::load_world;
+use trainer::setup::load_scenes;
 
 /// Prepared scenes for the benches live here (built on the first run, reused afterwards).
 fn prepared_dir() -> std::path::PathBuf {
@@ -43,7 +44,7 @@ fn config() -> RunConfig {
 fn env_step(c: &mut Criterion) {
     let data = data_dir();
     let cfg = config();
-    let world = load_world(&cfg, &data, &cfg.scenes.train, false).expect("prepared scenes");
+    let world = load_scenes(&cfg, &data, &cfg.scenes.train, &Silent).expect("prepared scenes");
     let prior = Arc::new(
         RelationPrior::load_train_split(&data, cfg.scenes.split, &Default::default())
             .expect("prior"),
@@ -68,6 +69,28 @@ fn env_step(c: &mut Criterion) {
             })
         });
     }
+    // The vectorised environment the workers step: 8 slots with auto-reset from the sampler;
+    // one iteration is one environment step (a batch step is 8).
+    let reward = RewardConfig::default().build(&prior).expect("reward");
+    let targets = |room| cfg.scenes.targets.targets(room);
+    let mut sampler =
+        nav_env::episodes::TrainSampler::new(world.tasks(), &targets, 1).expect("sampler");
+    let mut source = nav_env::Sampled::new(&mut sampler, &targets, 30);
+    let mut envs = VecEnv::new(&world, &reward, 8).expect("envs");
+    envs.reset(&mut source).expect("reset");
+    let mut out = Transitions::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    let mut actions = vec![Action::MoveAhead; 8];
+    g.throughput(Throughput::Elements(8));
+    g.bench_function("vec-step/binary/b8", |b| {
+        b.iter(|| {
+            for a in &mut actions {
+                *a = Action::ALL[rng.random_range(0..6)];
+            }
+            envs.step(&actions, &mut source, &mut out).expect("step");
+            black_box(out.rewards.len())
+        })
+    });
     g.finish();
 }
 
@@ -93,8 +116,8 @@ fn training(c: &mut Criterion) {
                 g.bench_function(name, |b| {
                     b.iter_custom(|iters| {
                         let out = tempfile::tempdir().expect("a temporary run folder");
-                        let report =
-                            trainer::train::train(&cfg, &data, out.path()).expect("training runs");
+                        let report = trainer::train::train(&cfg, &data, out.path(), &Silent)
+                            .expect("training runs");
                         let per_step = report.train_seconds / report.frames.max(1) as f64;
                         Duration::from_secs_f64(per_step * iters as f64)
                     })

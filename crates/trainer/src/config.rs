@@ -21,9 +21,9 @@ use reward_shaping::{PriorConfig, RewardConfig, TargetSet};
 use scene_core::{SceneId, Split, SplitPart};
 use serde::{Deserialize, Serialize};
 
-use crate::env::StepLimits;
-use crate::metrics::PathMetric;
 use crate::{Error, Result};
+use nav_env::StepLimits;
+use nav_env::metrics::PathMetric;
 
 /// Everything a run needs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]

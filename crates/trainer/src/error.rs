@@ -36,6 +36,9 @@ pub enum Error {
     /// A worker thread failed.
     #[error("worker: {0}")]
     Worker(String),
+    /// The environment, an episode set or the evaluation protocol failed.
+    #[error(transparent)]
+    Env(#[from] nav_env::Error),
     /// A scene failed to load.
     #[error(transparent)]
     Scene(#[from] scene_core::Error),

@@ -1,84 +1,18 @@
-//! The navigation environment: the world of scene-core, the observations of perception's
+//! The navigation environment: the grid world of scene-core, the observations of perception's
 //! prepared scenes, the task (find a target type, success = Done while an instance is visible)
 //! and the reward of reward-shaping.
 //!
 //! Stepping is a table lookup (next state), a slice lookup (observation) and a reward
 //! evaluation; it allocates nothing.
 
-use std::sync::Arc;
-
-use perception::{Observation, PreparedScene};
+use perception::Observation;
 use reward_shaping::{
     AnyMemory, AnyReward, Privileged, Reward, RewardTerms, Sighting, StepContext,
 };
-use scene_core::{
-    Action, AgentState, Distances, ObjectType, RoomType, SceneId, StateId, geodesic_metres,
-};
+use scene_core::{Action, AgentState, Distances, ObjectType, RoomType, StateId, geodesic_metres};
 
-use crate::episodes::SceneTask;
 use crate::metrics::EpisodeResult;
-use crate::{Error, Result};
-
-/// The scenes an environment can be placed in: prepared observations and task views, aligned
-/// by index.
-#[derive(Debug, Clone)]
-pub struct World {
-    scenes: Vec<Arc<PreparedScene>>,
-    tasks: Vec<SceneTask>,
-}
-
-impl World {
-    /// A world over prepared scenes (iTHOR scenes only: the task needs a room type).
-    ///
-    /// # Errors
-    /// [`Error::Config`] when a prepared scene's name is not an iTHOR FloorPlan, or two scenes
-    /// share a name.
-    pub fn new(scenes: Vec<Arc<PreparedScene>>) -> Result<World> {
-        let mut tasks = Vec::with_capacity(scenes.len());
-        for p in &scenes {
-            let id: SceneId = p.scene_name().parse().map_err(|_| {
-                Error::Config(format!(
-                    "prepared scene `{}` is not an iTHOR FloorPlan",
-                    p.scene_name()
-                ))
-            })?;
-            if tasks.iter().any(|t: &SceneTask| t.id == id) {
-                return Err(Error::Config(format!("scene {id} appears twice")));
-            }
-            let visibility = (0..p.object_count()).map(|i| {
-                let states = p.states_seeing(i).iter().map(|s| StateId(*s)).collect();
-                (i as u32, p.object_type(i), states)
-            });
-            tasks.push(SceneTask::new(id, Arc::new(p.graph().clone()), visibility));
-        }
-        Ok(World { scenes, tasks })
-    }
-
-    /// The task views, by scene index.
-    pub fn tasks(&self) -> &[SceneTask] {
-        &self.tasks
-    }
-
-    /// The prepared scene at `index`.
-    pub fn scene(&self, index: usize) -> &PreparedScene {
-        &self.scenes[index]
-    }
-
-    /// Index of scene `id`.
-    pub fn index_of(&self, id: SceneId) -> Option<usize> {
-        self.tasks.iter().position(|t| t.id == id)
-    }
-
-    /// Number of scenes.
-    pub fn len(&self) -> usize {
-        self.scenes.len()
-    }
-
-    /// Whether the world has no scenes.
-    pub fn is_empty(&self) -> bool {
-        self.scenes.is_empty()
-    }
-}
+use crate::scenes::SceneSet;
 
 /// Step limits: training 30 (`--max-episode-length`), evaluation 100, 200 in living rooms
 /// (protocol §1.4). Every action counts, Done and failed moves included.
@@ -153,13 +87,13 @@ impl NavEnv {
     /// An environment whose reward memory fits `reward`; call [`NavEnv::reset`] before use.
     ///
     /// # Panics
-    /// When the world is empty.
-    pub fn new(world: &World, reward: &AnyReward) -> NavEnv {
-        let g = world.tasks[0].graph.clone();
+    /// When the set is empty.
+    pub fn new(set: &SceneSet, reward: &AnyReward) -> NavEnv {
+        let g = set.tasks[0].graph.clone();
         NavEnv {
             scene: 0,
-            room: world.tasks[0].room(),
-            scene_number: world.tasks[0].id.number(),
+            room: set.tasks[0].room(),
+            scene_number: set.tasks[0].id.number(),
             state: StateId(0),
             target: ObjectType::Floor,
             steps: 0,
@@ -178,22 +112,22 @@ impl NavEnv {
         }
     }
 
-    /// Starts an episode in scene `scene` (index into the world) at `start`, looking for
+    /// Starts an episode in scene `scene` (index into the set) at `start`, looking for
     /// `target`, ending after `max_steps` actions at most.
     ///
     /// # Panics
     /// When `start` is not a state of the scene (validate episode files first with
-    /// [`World::check`]).
+    /// [`SceneSet::check`]).
     pub fn reset(
         &mut self,
-        world: &World,
+        set: &SceneSet,
         reward: &AnyReward,
         scene: usize,
         start: AgentState,
         target: ObjectType,
         max_steps: u32,
     ) {
-        let task = &world.tasks[scene];
+        let task = &set.tasks[scene];
         self.scene = scene;
         self.room = task.room();
         self.scene_number = task.id.number();
@@ -218,7 +152,7 @@ impl NavEnv {
                 .collect();
             points.sort_unstable();
             points.dedup();
-            let cfg = world.scenes[scene].config().nav.clone();
+            let cfg = set.scenes[scene].config().nav.clone();
             geodesic_metres(task.graph.grid(), &cfg, &points)
         });
         self.optimal_m = self.geodesic.as_ref().and_then(|g| {
@@ -232,8 +166,8 @@ impl NavEnv {
     }
 
     /// The current observation.
-    pub fn observation<'w>(&self, world: &'w World) -> Observation<'w> {
-        world.scenes[self.scene].observation(self.state)
+    pub fn observation<'w>(&self, set: &'w SceneSet) -> Observation<'w> {
+        set.scenes[self.scene].observation(self.state)
     }
 
     /// Whether the episode has ended.
@@ -251,12 +185,22 @@ impl NavEnv {
         self.target
     }
 
+    /// Shortest paths to the episode's goal states (what the oracle policy follows).
+    pub fn distances(&self) -> &Distances {
+        &self.distances
+    }
+
+    /// The episode's step limit.
+    pub fn max_steps(&self) -> u32 {
+        self.max_steps
+    }
+
     /// Actions taken so far.
     pub fn steps(&self) -> u32 {
         self.steps
     }
 
-    /// Scene index in the world.
+    /// Scene index in the set.
     pub fn scene(&self) -> usize {
         self.scene
     }
@@ -265,9 +209,9 @@ impl NavEnv {
     ///
     /// # Panics
     /// When the episode has already ended.
-    pub fn step(&mut self, world: &World, reward: &AnyReward, action: Action) -> StepOutcome {
+    pub fn step(&mut self, set: &SceneSet, reward: &AnyReward, action: Action) -> StepOutcome {
         assert!(!self.done, "step after the end of the episode");
-        let prepared = &world.scenes[self.scene];
+        let prepared = &set.scenes[self.scene];
         let graph = prepared.graph();
         self.steps += 1;
         let mut moved = 0.0;
@@ -329,9 +273,9 @@ impl NavEnv {
     }
 
     /// The result of the episode so far (call after it ended).
-    pub fn result(&self, world: &World) -> EpisodeResult {
+    pub fn result(&self, set: &SceneSet) -> EpisodeResult {
         EpisodeResult {
-            scene: world.tasks[self.scene].id.to_string(),
+            scene: set.tasks[self.scene].id.to_string(),
             room: self.room,
             target: self.target,
             success: self.success,
@@ -344,61 +288,14 @@ impl NavEnv {
     }
 }
 
-impl World {
-    /// Checks that every episode's scene is in the world and its start is a state of it.
-    ///
-    /// # Errors
-    /// [`Error::Episodes`] naming the first bad episode.
-    pub fn check(&self, episodes: &[crate::episodes::Episode]) -> Result<()> {
-        for (i, e) in episodes.iter().enumerate() {
-            let Some(s) = self.index_of(e.scene) else {
-                return Err(Error::Episodes(format!(
-                    "episode {i}: scene {} is not loaded",
-                    e.scene
-                )));
-            };
-            let start = e.start.state()?;
-            if self.tasks[s].graph.id(&start).is_none() {
-                return Err(Error::Episodes(format!(
-                    "episode {i}: start ({}, {}, {}°, {}°) is not a state of {}",
-                    e.start.x, e.start.z, e.start.rotation, e.start.horizon, e.scene
-                )));
-            }
-        }
-        Ok(())
-    }
-}
-
 #[cfg(test)]
 mod tests {
-    use std::sync::OnceLock;
-
-    use perception::PerceptionConfig;
-    use perception::vocab::Vocabulary;
-    use reward_shaping::{RelationPrior, RewardConfig};
-    use scene_core::{DataDir, Rotation};
+    use scene_core::Rotation;
 
     use super::*;
     use crate::metrics::PathMetric;
 
-    /// FloorPlan1 prepared at 32 px, once per test binary.
-    fn world() -> &'static World {
-        static W: OnceLock<World> = OnceLock::new();
-        W.get_or_init(|| {
-            let data = DataDir::discover(None).unwrap();
-            let scene = data.load_scene("FloorPlan1".parse().unwrap()).unwrap();
-            let vocab = Vocabulary::load(&data).unwrap();
-            let cfg = PerceptionConfig::with_resolution(32);
-            let p = PreparedScene::build(&scene, &vocab, &cfg).unwrap();
-            World::new(vec![Arc::new(p)]).unwrap()
-        })
-    }
-
-    fn binary() -> AnyReward {
-        RewardConfig::default()
-            .build(&Arc::new(RelationPrior::empty()))
-            .unwrap()
-    }
+    use crate::testutil::{binary, world};
 
     #[test]
     fn following_the_bfs_path_succeeds_with_spl_one() {

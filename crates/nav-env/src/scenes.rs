@@ -1,0 +1,127 @@
+//! The scenes an environment can be placed in: prepared observations of perception and the
+//! task's view of each scene (state graph, goal states per target type), aligned by index.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use perception::vocab::Vocabulary;
+use perception::{PerceptionConfig, PreparedScene, Provenance};
+use scene_core::{DataDir, Progress, SceneId, StateId};
+
+use crate::episodes::{Episode, SceneTask};
+use crate::{Error, Result};
+
+/// The scenes an environment can be placed in: prepared observations and task views, aligned
+/// by index.
+#[derive(Debug, Clone)]
+pub struct SceneSet {
+    pub(crate) scenes: Vec<Arc<PreparedScene>>,
+    pub(crate) tasks: Vec<SceneTask>,
+}
+
+impl SceneSet {
+    /// A scene set over prepared scenes (iTHOR scenes only: the task needs a room type).
+    ///
+    /// # Errors
+    /// [`Error::Config`] when a prepared scene's name is not an iTHOR FloorPlan, or two scenes
+    /// share a name.
+    pub fn new(scenes: Vec<Arc<PreparedScene>>) -> Result<SceneSet> {
+        let mut tasks = Vec::with_capacity(scenes.len());
+        for p in &scenes {
+            let id: SceneId = p.scene_name().parse().map_err(|_| {
+                Error::Config(format!(
+                    "prepared scene `{}` is not an iTHOR FloorPlan",
+                    p.scene_name()
+                ))
+            })?;
+            if tasks.iter().any(|t: &SceneTask| t.id == id) {
+                return Err(Error::Config(format!("scene {id} appears twice")));
+            }
+            let visibility = (0..p.object_count()).map(|i| {
+                let states = p.states_seeing(i).iter().map(|s| StateId(*s)).collect();
+                (i as u32, p.object_type(i), states)
+            });
+            tasks.push(SceneTask::new(id, Arc::new(p.graph().clone()), visibility));
+        }
+        Ok(SceneSet { scenes, tasks })
+    }
+
+    /// Loads (or prepares, on first use) `scenes` with perception settings `cfg`, keeping the
+    /// prepared files in `prepared_dir`. `progress` advances by one per scene and is told of
+    /// every rebuilt file.
+    ///
+    /// # Errors
+    /// Scene loading, preparation and I/O errors; as [`SceneSet::new`].
+    pub fn load(
+        data: &DataDir,
+        scenes: &[SceneId],
+        prepared_dir: &Path,
+        cfg: &PerceptionConfig,
+        progress: &dyn Progress,
+    ) -> Result<SceneSet> {
+        let vocab = Vocabulary::load(data)?;
+        progress.start("scenes", scenes.len() as u64);
+        let mut prepared = Vec::with_capacity(scenes.len());
+        for id in scenes {
+            let scene = data.load_scene(*id)?;
+            let (p, how) = PreparedScene::load_or_build(prepared_dir, &scene, &vocab, cfg, None)?;
+            if let Provenance::Rebuilt(why) = how {
+                progress.note(&format!("{id}: rebuilt ({why})"));
+            }
+            prepared.push(Arc::new(p));
+            progress.advance(1, &id.to_string());
+        }
+        progress.finish();
+        SceneSet::new(prepared)
+    }
+
+    /// The task views, by scene index.
+    pub fn tasks(&self) -> &[SceneTask] {
+        &self.tasks
+    }
+
+    /// The prepared scene at `index`.
+    pub fn scene(&self, index: usize) -> &PreparedScene {
+        &self.scenes[index]
+    }
+
+    /// Index of scene `id`.
+    pub fn index_of(&self, id: SceneId) -> Option<usize> {
+        self.tasks.iter().position(|t| t.id == id)
+    }
+
+    /// Number of scenes.
+    pub fn len(&self) -> usize {
+        self.scenes.len()
+    }
+
+    /// Whether the set has no scenes.
+    pub fn is_empty(&self) -> bool {
+        self.scenes.is_empty()
+    }
+}
+
+impl SceneSet {
+    /// Checks that every episode's scene is in the set and its start is a state of it.
+    ///
+    /// # Errors
+    /// [`Error::Episodes`] naming the first bad episode.
+    pub fn check(&self, episodes: &[Episode]) -> Result<()> {
+        for (i, e) in episodes.iter().enumerate() {
+            let Some(s) = self.index_of(e.scene) else {
+                return Err(Error::Episodes(format!(
+                    "episode {i}: scene {} is not loaded",
+                    e.scene
+                )));
+            };
+            let start = e.start.state()?;
+            if self.tasks[s].graph.id(&start).is_none() {
+                return Err(Error::Episodes(format!(
+                    "episode {i}: start ({}, {}, {}°, {}°) is not a state of {}",
+                    e.start.x, e.start.z, e.start.rotation, e.start.horizon, e.scene
+                )));
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,371 @@
+//! Asynchronous advantage actor-critic (A3C) training, as the reference runs it (protocol §3),
+//! with lockstep environments per worker as an option.
+//!
+//! N worker threads each hold their own environments and a local copy of the model, forked from
+//! the shared one before every rollout (`fork` gives the copy its own autodiff graph and keeps
+//! the parameter ids). A worker acts with an inference copy, re-runs the rollout once with the
+//! autodiff graph, computes the A3C loss, clips the global gradient norm and applies the
+//! gradients to the shared model through one mutex-guarded Adam (AMSGrad). The main thread
+//! gathers episode and update records, reports progress, writes the JSONL log and the
+//! checkpoints.
+//!
+//! - [`worker`]: one worker's loop over its lockstep [`nav_env::VecEnv`];
+//! - [`monitor`]: the log ([`LogLine`]), progress and periodic checkpoints.
+
+mod monitor;
+#[cfg(test)]
+mod tests;
+mod worker;
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc;
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+use agents::burn::optim::{AdamConfig, ModuleOptimizer};
+use agents::burn::prelude::*;
+use agents::{AnyModel, Encoder, Priors};
+use nav_env::SceneSet;
+use nav_env::metrics::EpisodeResult;
+use reward_shaping::{AnyReward, RewardTerms};
+use scene_core::{DataDir, Progress};
+use serde::{Deserialize, Serialize};
+
+use crate::checkpoint::{self, TrainState};
+use crate::config::RunConfig;
+use crate::io::{read_if_exists, remove_if_exists, write_atomic};
+use crate::setup::{load_scenes, reward_for};
+use crate::{Error, Result};
+
+/// What a finished training run reports.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainReport {
+    /// Episodes trained in all (this run and earlier runs it resumed).
+    pub episodes: u64,
+    /// Environment steps in all.
+    pub frames: u64,
+    /// Gradient updates in all.
+    pub updates: u64,
+    /// Wall-clock seconds of this invocation.
+    pub seconds: f64,
+    /// Seconds spent in the training loop itself (without loading and preparing scenes).
+    pub train_seconds: f64,
+    /// Environment steps per second of this invocation.
+    pub steps_per_second: f64,
+    /// Success rate over the last logging window.
+    pub recent_success: f64,
+    /// The final checkpoint.
+    pub checkpoint: PathBuf,
+}
+
+/// The training log's file name in a run folder.
+const LOG_FILE: &str = "train.jsonl";
+
+pub use monitor::{LogLine, TermMeans};
+
+pub(crate) enum Event {
+    Episode(Box<EpisodeResult>, RewardTerms),
+    Update {
+        loss: [f32; 4],
+        steps: usize,
+        grad_norm: f32,
+        /// Largest difference between a value of the acting pass and the same value of the
+        /// batched re-forward (zero up to rounding when the re-forward starts from the right
+        /// state, resets the right rows and reuses the acting pass's dropout masks).
+        value_gap: f32,
+    },
+}
+
+pub(crate) struct Shared {
+    pub(crate) model: AnyModel,
+    pub(crate) opt: ModuleOptimizer,
+    pub(crate) updates: u64,
+}
+
+pub(crate) struct Counters {
+    /// Episodes finished.
+    pub(crate) episodes: AtomicU64,
+    /// Environment steps.
+    pub(crate) frames: AtomicU64,
+    pub(crate) stop: AtomicBool,
+}
+
+/// Everything a worker reads.
+pub(crate) struct Ctx<'a> {
+    pub(crate) cfg: &'a RunConfig,
+    pub(crate) scenes: &'a SceneSet,
+    pub(crate) reward: &'a AnyReward,
+    pub(crate) encoder: &'a Encoder,
+    pub(crate) device: Device,
+    pub(crate) total: u64,
+    /// How often the run was resumed, this invocation included (moves the workers' seeds).
+    pub(crate) resumes: u64,
+}
+
+/// Trains a model as `cfg` says, writing the run into `out`: `config.toml` (resolved),
+/// `train.jsonl`, `checkpoints/`.
+///
+/// # Errors
+/// Configuration, data, preparation and I/O errors (also when `out` already holds a run: use
+/// [`resume`]); [`Error::Diverged`] when a loss is not finite (the last good checkpoint stays
+/// in place).
+pub fn train(
+    cfg: &RunConfig,
+    data: &DataDir,
+    out: &Path,
+    progress: &dyn Progress,
+) -> Result<TrainReport> {
+    cfg.validate()?;
+    if checkpoint::latest(out)?.is_some() {
+        return Err(Error::Config(format!(
+            "{} already holds a run; resume it (objnav train --resume --out {0}) or choose another --out",
+            out.display()
+        )));
+    }
+    run(cfg.clone(), None, data, out, progress)
+}
+
+/// Continues the run in `out` from its last checkpoint, with its saved configuration; a
+/// larger `episodes` raises the run's total.
+///
+/// # Errors
+/// [`Error::NotARun`] when `out` holds no run, [`Error::Checkpoint`] when it has no
+/// checkpoint; otherwise as [`train`].
+pub fn resume(
+    data: &DataDir,
+    out: &Path,
+    episodes: Option<u64>,
+    progress: &dyn Progress,
+) -> Result<TrainReport> {
+    resume_with(
+        data,
+        out,
+        &ResumeOverrides {
+            episodes,
+            ..ResumeOverrides::default()
+        },
+        progress,
+    )
+}
+
+/// What a resumed run may change in its saved configuration; everything else (model,
+/// reward, scenes, A3C settings) stays as the run was started.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ResumeOverrides {
+    /// Raises the run's total of training episodes (a smaller value is ignored).
+    pub episodes: Option<u64>,
+    /// `train.log_every`.
+    pub log_every: Option<u64>,
+    /// `train.checkpoint_every`.
+    pub checkpoint_every: Option<u64>,
+    /// `train.progress`.
+    pub progress: Option<bool>,
+}
+
+/// [`resume`] with overrides of the saved configuration's bookkeeping settings.
+///
+/// # Errors
+/// As [`resume`]; [`Error::Config`] when an override is invalid.
+pub fn resume_with(
+    data: &DataDir,
+    out: &Path,
+    o: &ResumeOverrides,
+    progress: &dyn Progress,
+) -> Result<TrainReport> {
+    let mut cfg = RunConfig::load_run(out)?;
+    if let Some(n) = o.episodes {
+        cfg.train.episodes = cfg.train.episodes.max(n);
+    }
+    if let Some(n) = o.log_every {
+        cfg.train.log_every = n;
+    }
+    if let Some(n) = o.checkpoint_every {
+        cfg.train.checkpoint_every = n;
+    }
+    if let Some(p) = o.progress {
+        cfg.train.progress = p;
+    }
+    cfg.validate()?;
+    let state = checkpoint::latest(out)?.ok_or_else(|| {
+        Error::Checkpoint(format!(
+            "{}: no checkpoint to resume from (the run was stopped before its first one; start it again with objnav train)",
+            out.display()
+        ))
+    })?;
+    run(cfg, Some(state), data, out, progress)
+}
+
+/// The seed of worker `rank`'s streams (episodes, dropout, actions): `seed + rank` as the
+/// reference, moved by a large offset per resume so that a resumed run draws fresh episodes
+/// rather than replaying its first ones.
+pub(crate) fn worker_seed(seed: u64, rank: usize, resumes: u64) -> u64 {
+    seed.wrapping_add(rank as u64)
+        .wrapping_add(resumes.wrapping_mul(1_000_003))
+}
+
+/// Keeps the lines of a run's log up to the checkpoint a resume starts from (a killed run may
+/// have logged past it, and its last line may be cut short), so the log reads as one run.
+fn trim_log(path: &Path, episodes: u64) -> Result<()> {
+    let Some(text) = read_if_exists(path)? else {
+        return Ok(());
+    };
+    let mut kept = String::with_capacity(text.len());
+    for line in text.lines() {
+        let ok = serde_json::from_str::<serde_json::Value>(line)
+            .ok()
+            .and_then(|v| v.get("episodes").and_then(serde_json::Value::as_u64))
+            .is_some_and(|e| e <= episodes);
+        if ok {
+            kept.push_str(line);
+            kept.push('\n');
+        }
+    }
+    if kept.len() != text.len() {
+        write_atomic(path, kept.as_bytes())?;
+    }
+    Ok(())
+}
+
+fn run(
+    cfg: RunConfig,
+    state: Option<checkpoint::Found>,
+    data: &DataDir,
+    out: &Path,
+    progress_to: &dyn Progress,
+) -> Result<TrainReport> {
+    let started = Instant::now();
+    let resume = state.is_some();
+    std::fs::create_dir_all(out).map_err(Error::io(out))?;
+    write_atomic(&out.join("config.toml"), cfg.to_toml().as_bytes())?;
+    let priors = Arc::new(Priors::load(data)?);
+    let reward = reward_for(&cfg, data)?;
+    let scenes = load_scenes(&cfg, data, &cfg.scenes.train_scenes(), progress_to)?;
+    let device = Device::flex().autodiff();
+    let (model, opt, mut progress) = match &state {
+        Some(s) => checkpoint::load(s, &device, &cfg)?,
+        None => {
+            let model = cfg.model_config().init(&priors, &device)?;
+            (model, adam_for(&cfg), TrainState::default())
+        }
+    };
+    let log_path = out.join(LOG_FILE);
+    match &state {
+        Some(s) => trim_log(&log_path, s.state.episodes)?,
+        // A fresh run: a log left by a run killed before its first checkpoint is stale.
+        None => remove_if_exists(&log_path)?,
+    }
+    let encoder = Encoder::for_config(priors.clone(), &model.config());
+    let shared = Mutex::new(Shared {
+        model,
+        opt,
+        updates: progress.updates,
+    });
+    let counters = Counters {
+        episodes: AtomicU64::new(progress.episodes),
+        frames: AtomicU64::new(progress.frames),
+        stop: AtomicBool::new(false),
+    };
+    // Counted before the streams are seeded, so the first resume already draws fresh ones.
+    progress.resumes += u64::from(resume);
+    let ctx = Ctx {
+        cfg: &cfg,
+        scenes: &scenes,
+        reward: &reward,
+        encoder: &encoder,
+        device,
+        total: cfg.train.episodes,
+        resumes: progress.resumes,
+    };
+    let workers = cfg.workers();
+    let loop_started = Instant::now();
+    let (tx, rx) = mpsc::channel();
+    let start_frames = progress.frames;
+    let outcome = std::thread::scope(|scope| {
+        let mut handles = Vec::new();
+        for rank in 0..workers {
+            let tx = tx.clone();
+            let (ctx, shared, counters) = (&ctx, &shared, &counters);
+            handles.push(scope.spawn(move || {
+                let r = worker::worker(rank, ctx, shared, counters, &tx);
+                if r.is_err() {
+                    counters.stop.store(true, Ordering::SeqCst);
+                }
+                r
+            }));
+        }
+        drop(tx);
+        let monitored = monitor::monitor(
+            &ctx,
+            &shared,
+            &counters,
+            rx,
+            out,
+            &mut progress,
+            started,
+            progress_to,
+        );
+        if monitored.is_err() {
+            // The log or a checkpoint could not be written: stop the workers rather than
+            // train on without them.
+            counters.stop.store(true, Ordering::SeqCst);
+        }
+        let mut first_err = monitored.err();
+        for h in handles {
+            let r = h
+                .join()
+                .unwrap_or_else(|_| Err(Error::Worker("a worker panicked".into())));
+            if let Err(e) = r {
+                first_err.get_or_insert(e);
+            }
+        }
+        match first_err {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    });
+    outcome?;
+    let train_seconds = loop_started.elapsed().as_secs_f64();
+    // Final checkpoint.
+    progress.episodes = counters.episodes.load(Ordering::SeqCst);
+    progress.frames = counters.frames.load(Ordering::SeqCst);
+    let ckpt = {
+        let g = shared
+            .lock()
+            .expect("no worker panicked while holding the lock");
+        progress.updates = g.updates;
+        checkpoint::save(out, &g.model, &g.opt, &progress)?
+    };
+    let seconds = started.elapsed().as_secs_f64();
+    Ok(TrainReport {
+        episodes: progress.episodes,
+        frames: progress.frames,
+        updates: progress.updates,
+        seconds,
+        train_seconds,
+        steps_per_second: (progress.frames - start_frames) as f64 / train_seconds.max(1e-9),
+        recent_success: progress.recent_success,
+        checkpoint: ckpt,
+    })
+}
+
+/// The shared optimiser: Adam with the run's settings (AMSGrad, ε = 1e-3 by default).
+pub(crate) fn adam_for(cfg: &RunConfig) -> ModuleOptimizer {
+    AdamConfig::new()
+        .with_beta_1(cfg.a3c.beta1)
+        .with_beta_2(cfg.a3c.beta2)
+        .with_epsilon(cfg.a3c.adam_eps)
+        .with_amsgrad(cfg.a3c.amsgrad)
+        .init()
+}
+
+pub(crate) fn scalar(t: &Tensor<1>) -> f32 {
+    agents::to_vec(t.clone())
+        .first()
+        .copied()
+        .unwrap_or(f32::NAN)
+}
+
+pub(crate) fn poisoned<T>(_: T) -> Error {
+    Error::Worker("the shared model's lock is poisoned (a worker panicked)".into())
+}

@@ -1,0 +1,296 @@
+//! One A3C worker: a local fork of the shared model, a lockstep [`VecEnv`] of the run's
+//! environments fed by the reference's sampler, and the update loop (act for a rollout,
+//! bootstrap, re-forward with autodiff, A3C loss with GAE, global-norm clip, shared Adam step).
+
+use std::sync::Mutex;
+use std::sync::atomic::Ordering;
+use std::sync::mpsc::Sender;
+
+use agents::burn::optim::GradientsParams;
+use agents::burn::prelude::*;
+use agents::{
+    A3cLossConfig, ActorCritic, AnyModel, Encoder, Inputs, LossTargets, ModelKind, ParamEntry,
+    RecurrentState, Rollout, TargetCode, sample_actions,
+};
+use nav_env::episodes::TrainSampler;
+use nav_env::{Sampled, Transitions, VecEnv};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use scene_core::Action;
+
+use super::{Counters, Ctx, Event, Shared, poisoned, scalar, worker_seed};
+use crate::grads::clip_global_norm;
+use crate::rollout::batched_returns_and_advantages;
+use crate::{Error, Result};
+
+/// What a worker carries from one rollout to the next.
+struct Acting {
+    inputs: Inputs,
+    rollout: Rollout,
+    /// Each slot's target code, refreshed when its episode starts.
+    codes: Vec<TargetCode>,
+    actions: Vec<usize>,
+    rewards: Vec<f32>,
+    dones: Vec<bool>,
+    acting_values: Vec<Tensor<2>>,
+    steps: Transitions,
+    env_actions: Vec<Action>,
+}
+
+impl Acting {
+    /// Writes every slot's observation and target into the input batch, refreshing the codes of
+    /// slots whose episode just started.
+    fn encode(&mut self, envs: &VecEnv<'_>, encoder: &Encoder) -> Result<()> {
+        for i in 0..envs.num_envs() {
+            if envs.starts()[i] {
+                self.codes[i] = encoder.target(envs.env(i).target())?;
+            }
+            encoder.write(&mut self.inputs, i, &envs.observation(i), &self.codes[i]);
+        }
+        Ok(())
+    }
+}
+
+pub(super) fn worker(
+    rank: usize,
+    ctx: &Ctx<'_>,
+    shared: &Mutex<Shared>,
+    counters: &Counters,
+    tx: &Sender<Event>,
+) -> Result<()> {
+    let cfg = ctx.cfg;
+    let seed = worker_seed(cfg.train.seed, rank, ctx.resumes);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let targets = |room| cfg.scenes.targets.targets(room);
+    let mut sampler = TrainSampler::new(ctx.scenes.tasks(), &targets, seed)?;
+    let mut source = Sampled::new(&mut sampler, &targets, cfg.train.limits.train);
+    let b = cfg.a3c.envs_per_worker;
+    let mut envs = VecEnv::new(ctx.scenes, ctx.reward, b)?;
+    envs.reset(&mut source)?;
+    let layout = shared.lock().map_err(poisoned)?.model.info().layout;
+    let first = ctx.encoder.target(envs.env(0).target())?;
+    let mut acting = Acting {
+        inputs: Inputs::zeros(layout, b),
+        rollout: Rollout::new(layout, b),
+        codes: vec![first; b],
+        actions: Vec::new(),
+        rewards: Vec::new(),
+        dones: Vec::new(),
+        acting_values: Vec::new(),
+        steps: Transitions::default(),
+        env_actions: vec![Action::Done; b],
+    };
+    let mut carried: Option<RecurrentState> = None;
+    let mut params = None;
+    while counters.episodes.load(Ordering::SeqCst) < ctx.total
+        && !counters.stop.load(Ordering::SeqCst)
+    {
+        let local = {
+            let g = shared.lock().map_err(poisoned)?;
+            g.model.clone()
+        }
+        .fork(&ctx.device);
+        let params = params.get_or_insert_with(|| agents::parameters(&local));
+        let actor = local.valid();
+        let start_state = carried.take().unwrap_or_else(|| actor.initial_state(b));
+        let state = act(
+            ctx,
+            counters,
+            tx,
+            &actor,
+            &mut envs,
+            &mut source,
+            &mut acting,
+            &mut rng,
+            start_state.clone(),
+        )?;
+        let bootstrap = bootstrap_values(ctx, &actor, &envs, &mut acting, &state)?;
+        update(
+            rank,
+            ctx,
+            shared,
+            counters,
+            tx,
+            &local,
+            params,
+            &acting,
+            start_state,
+            &bootstrap,
+        )?;
+        carried = Some(state.detach());
+    }
+    Ok(())
+}
+
+/// Acts for one rollout (at most `a3c.rollout` steps; with one environment, until its episode
+/// ends, as the reference), recording inputs, actions, rewards and the acting pass's values.
+/// Returns the recurrent state after the last step.
+#[expect(
+    clippy::too_many_arguments,
+    reason = "the worker's loop state, passed by parts"
+)]
+fn act(
+    ctx: &Ctx<'_>,
+    counters: &Counters,
+    tx: &Sender<Event>,
+    actor: &AnyModel,
+    envs: &mut VecEnv<'_>,
+    source: &mut Sampled<'_>,
+    a: &mut Acting,
+    rng: &mut ChaCha8Rng,
+    mut state: RecurrentState,
+) -> Result<RecurrentState> {
+    let b = envs.num_envs();
+    a.rollout.clear();
+    a.actions.clear();
+    a.rewards.clear();
+    a.dones.clear();
+    a.acting_values.clear();
+    for _ in 0..ctx.cfg.a3c.rollout {
+        a.encode(envs, ctx.encoder)?;
+        a.inputs.sample_dropout(rng);
+        state.reset_rows(envs.starts());
+        a.rollout.push(&a.inputs, envs.starts());
+        let out = actor.forward(&a.inputs, state);
+        let acts = sample_actions(&out.logits, rng);
+        // Kept as tensors: read back once per rollout, not once per step.
+        a.acting_values.push(out.value);
+        state = out.state;
+        for (e, i) in a.env_actions.iter_mut().zip(&acts) {
+            *e = Action::ALL[*i];
+        }
+        envs.step(&a.env_actions, source, &mut a.steps)?;
+        a.actions.extend_from_slice(&acts);
+        a.rewards.extend_from_slice(&a.steps.rewards);
+        a.dones.extend_from_slice(&a.steps.dones);
+        for f in a.steps.finished.drain(..) {
+            counters.episodes.fetch_add(1, Ordering::SeqCst);
+            // The monitor may have stopped; a closed channel only loses a log line.
+            let _ = tx.send(Event::Episode(Box::new(f.result), f.terms));
+        }
+        counters.frames.fetch_add(b as u64, Ordering::Relaxed);
+        // With one environment, a rollout ends with its episode (the reference's loop).
+        if b == 1 && a.dones.last() == Some(&true) {
+            break;
+        }
+    }
+    Ok(state)
+}
+
+/// Bootstrap values V(s_T) of rows whose episode goes on past the rollout, as constants and
+/// without dropout (never needed in the reference, whose rollouts cover whole episodes; its
+/// model would be in training mode there).
+fn bootstrap_values(
+    ctx: &Ctx<'_>,
+    actor: &AnyModel,
+    envs: &VecEnv<'_>,
+    a: &mut Acting,
+    state: &RecurrentState,
+) -> Result<Vec<f32>> {
+    let b = envs.num_envs();
+    let last = &a.dones[a.dones.len() - b..];
+    if last.iter().all(|d| *d) {
+        return Ok(vec![0.0; b]);
+    }
+    a.encode(envs, ctx.encoder)?;
+    a.inputs.clear_dropout();
+    let mut s = state.clone();
+    s.reset_rows(envs.starts());
+    let v = agents::to_vec(actor.forward(&a.inputs, s).value);
+    let last = &a.dones[a.dones.len() - b..];
+    Ok(v.iter()
+        .zip(last)
+        .map(|(v, d)| if *d { 0.0 } else { *v })
+        .collect())
+}
+
+/// Re-forwards the rollout with the autodiff graph, computes the A3C loss, clips the global
+/// gradient norm and applies the gradients to the shared model.
+#[expect(
+    clippy::too_many_arguments,
+    reason = "the worker's loop state, passed by parts"
+)]
+fn update(
+    rank: usize,
+    ctx: &Ctx<'_>,
+    shared: &Mutex<Shared>,
+    counters: &Counters,
+    tx: &Sender<Event>,
+    local: &AnyModel,
+    params: &[ParamEntry],
+    a: &Acting,
+    start_state: RecurrentState,
+    bootstrap: &[f32],
+) -> Result<()> {
+    let cfg = ctx.cfg;
+    let b = cfg.a3c.envs_per_worker;
+    let savn = cfg.model.kind == ModelKind::Savn;
+    let clip = if savn && !cfg.a3c.clip_savn {
+        0.0
+    } else {
+        cfg.a3c.max_grad_norm
+    };
+    // The re-forward starts from the state the acting pass started from (before the resets of
+    // step 0, which `rollout.starts` replays) and sees the same dropout masks.
+    let unrolled = local.unroll(&a.rollout, start_state);
+    let values = agents::to_vec(unrolled.values.clone());
+    let acting = agents::to_vec(Tensor::cat(a.acting_values.clone(), 0));
+    let value_gap = values
+        .iter()
+        .zip(&acting)
+        .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()));
+    let (returns, advantages) = batched_returns_and_advantages(
+        &a.rewards,
+        &a.dones,
+        &values,
+        bootstrap,
+        b,
+        cfg.a3c.gamma,
+        cfg.a3c.tau,
+    );
+    let loss = A3cLossConfig::new()
+        .with_entropy(f64::from(cfg.a3c.entropy))
+        .with_value(f64::from(cfg.a3c.value))
+        .loss(
+            unrolled.logits,
+            unrolled.values,
+            LossTargets {
+                actions: &a.actions,
+                advantages: &advantages,
+                returns: &returns,
+                weights: None,
+            },
+        );
+    let parts = [
+        scalar(&loss.total),
+        scalar(&loss.policy),
+        scalar(&loss.value),
+        scalar(&loss.entropy),
+    ];
+    if !parts.iter().all(|x| x.is_finite()) {
+        return Err(Error::Diverged(format!(
+            "worker {rank}: loss {parts:?} after {} episodes",
+            counters.episodes.load(Ordering::SeqCst)
+        )));
+    }
+    let mut grads = GradientsParams::from_grads(loss.total.backward(), local);
+    let grad_norm = clip_global_norm(&mut grads, params, clip);
+    if !grad_norm.is_finite() {
+        return Err(Error::Diverged(format!(
+            "worker {rank}: gradient norm {grad_norm}"
+        )));
+    }
+    {
+        let mut g = shared.lock().map_err(poisoned)?;
+        let s = &mut *g;
+        s.model = s.opt.step(cfg.a3c.lr, s.model.clone(), grads);
+        s.updates += 1;
+    }
+    let _ = tx.send(Event::Update {
+        loss: parts,
+        steps: a.actions.len(),
+        grad_norm,
+        value_gap,
+    });
+    Ok(())
+}
