@@ -38,7 +38,7 @@ pub struct PerceptionConfig {
     pub visibility_distance: f32,
     /// Which distance the visibility rule compares with `visibility_distance`.
     pub visibility_rule: VisibilityRule,
-    /// The ceiling is at least this high above the floor (metres); see [`crate::World`].
+    /// The ceiling is at least this high above the floor (metres); see [`crate::BoxScene`].
     pub min_ceiling: f32,
     /// The grid, horizons and camera height of the agent (its states are what gets prepared).
     pub nav: NavConfig,

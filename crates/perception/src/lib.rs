@@ -1,7 +1,7 @@
 //! Perception for objnav: what the agent sees from every state of an iTHOR scene.
 //!
-//! - [`World`] and [`Camera`]: ray casting depth (metres along the camera's forward axis) and
-//!   instance frames ([`Frame`]) against the scene's boxes and a room shell;
+//! - [`BoxScene`] and [`Camera`]: ray casting depth (metres along the camera's forward axis)
+//!   and instance frames ([`Frame`]) against the scene's boxes and a room shell;
 //! - [`Sensor`]: from a pose to an [`ObservationBuf`]: per-object [`Detection`]s (pixel box,
 //!   pixel count, mean depth over the box and over the object, distances), AI2-THOR-style
 //!   visibility ([`visibility`]), the 7×7 semantic feature map and MJOLNIR's object context
@@ -37,7 +37,7 @@
 //! A doctest that runs without data: render one box.
 //!
 //! ```
-//! use perception::{Camera, Frame, World, is_object};
+//! use perception::{BoxScene, Camera, Frame, is_object};
 //! # use nalgebra::{Point3, Vector3};
 //! # use scene_core::*;
 //! # fn obj(id: &str, t: ObjectType, c: [f32; 3], s: [f32; 3]) -> SceneObject {
@@ -55,10 +55,10 @@
 //!     floor: 0,
 //!     grid: Grid::new(0.25, vec![GridPoint { x: 0, z: 0 }])?,
 //! };
-//! let world = World::new(&scene, 2.5)?;
+//! let boxes = BoxScene::new(&scene, 2.5)?;
 //! let camera = Camera::look(Point3::new(0.0, 1.5, 0.0), 0.0, 0.0, 90.0, 64, 64);
 //! let mut frame = Frame::new(64, 64);
-//! world.render(&camera, &mut frame);
+//! boxes.render(&camera, &mut frame);
 //! assert_eq!(frame.instance_at(32, 32), 1); // the fridge, straight ahead
 //! assert!((frame.depth_at(32, 32) - 1.75).abs() < 1e-4);
 //! assert!(!is_object(frame.instance_at(32, 63))); // the floor
@@ -88,7 +88,7 @@ pub use observation::{CELLS, CONTEXT_COLS, Detection, GRID, Observation, feature
 pub use prepared::{
     FORMAT_VERSION, Fingerprints, MAX_NODES, PreparedScene, Provenance, scene_fingerprint,
 };
-pub use render::{CEILING, FIRST_BACKGROUND, FLOOR, Frame, Hit, MISS, WALL, World, is_object};
+pub use render::{BoxScene, CEILING, FIRST_BACKGROUND, FLOOR, Frame, Hit, MISS, WALL, is_object};
 pub use sensor::{ObservationBuf, Scratch, Sensor};
 #[cfg(test)]
 mod tests;

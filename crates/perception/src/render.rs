@@ -75,13 +75,14 @@ struct Prim {
     axis_aligned: bool,
     radius: f32,
     object: u16,
-    /// Range of this box's contained boxes in `World::children`.
+    /// Range of this box's contained boxes in `BoxScene::children`.
     children: (u32, u32),
 }
 
-/// The scene prepared for ray casting; cheap to share between threads.
+/// A scene's boxes (oriented where known, with the open receptacles' contents) and its room
+/// shell, prepared for ray casting; cheap to share between threads.
 #[derive(Debug, Clone)]
-pub struct World {
+pub struct BoxScene {
     prims: Vec<Prim>,
     /// Prim indices of contained objects, grouped per open receptacle.
     children: Vec<u32>,
@@ -203,7 +204,7 @@ pub struct Hit {
     pub instance: u16,
 }
 
-impl World {
+impl BoxScene {
     /// Prepares `scene` for ray casting; `min_ceiling` is the smallest ceiling height above
     /// the floor.
     ///
@@ -281,7 +282,7 @@ impl World {
             }
             prims[pi].children = (start, children.len() as u32);
         }
-        Ok(World {
+        Ok(BoxScene {
             prims,
             children,
             prim_of,
@@ -592,7 +593,7 @@ mod tests {
     fn a_ray_hits_a_box_where_geometry_says() {
         // A 1 m cube centred 3 m ahead of the origin along +z.
         let scene = box_scene(&[((0.0, 1.5, 3.0), (1.0, 1.0, 1.0), 0.0)]);
-        let w = World::new(&scene, 2.5).unwrap();
+        let w = BoxScene::new(&scene, 2.5).unwrap();
         let hit = w.cast(&Point3::new(0.0, 1.5, 0.0), &Vector3::z());
         assert_relative_eq!(hit.t, 2.5, epsilon = 1e-5);
         assert_eq!(hit.instance, 1);
@@ -607,7 +608,7 @@ mod tests {
             ((0.6, 0.5, 2.0), (0.4, 0.4, 0.4), 30.0),
             ((-1.0, 1.8, 2.5), (0.5, 0.2, 0.8), 0.0),
         ]);
-        let w = World::new(&scene, 2.5).unwrap();
+        let w = BoxScene::new(&scene, 2.5).unwrap();
         let cam = Camera::look(Point3::new(0.0, 1.5, 0.0), 10.0, 20.0, 90.0, 40, 40);
         let mut f = Frame::new(1, 1);
         w.render(&cam, &mut f);

@@ -7,7 +7,7 @@ use scene_core::{ObjectType, Pose, Scene};
 
 use crate::noise::{apply_depth_noise, frame_rng, standard_normal};
 use crate::observation::{CELLS, CONTEXT_COLS, Detection, GRID, Observation};
-use crate::render::{FLOOR, Frame, World, is_object};
+use crate::render::{BoxScene, FLOOR, Frame, is_object};
 use crate::vocab::Vocabulary;
 use crate::{Camera, PerceptionConfig, Result, VisibilityRule};
 
@@ -15,7 +15,7 @@ use crate::{Camera, PerceptionConfig, Result, VisibilityRule};
 /// threads (each thread brings its own [`Scratch`]).
 #[derive(Debug, Clone)]
 pub struct Sensor {
-    world: World,
+    box_scene: BoxScene,
     cfg: PerceptionConfig,
     types: Vec<ObjectType>,
     centers: Vec<Point3<f32>>,
@@ -101,7 +101,7 @@ impl Sensor {
     /// [`crate::Error::Scene`] for a scene with too many objects.
     pub fn new(scene: &Scene, vocab: &Vocabulary, cfg: &PerceptionConfig) -> Result<Self> {
         cfg.validate()?;
-        let world = World::new(scene, cfg.min_ceiling)?;
+        let box_scene = BoxScene::new(scene, cfg.min_ceiling)?;
         let nodes = vocab.len();
         let node: Vec<u16> = scene
             .objects
@@ -113,7 +113,7 @@ impl Sensor {
             .map(|n| if *n == u16::MAX { nodes as u16 } else { *n })
             .collect();
         Ok(Sensor {
-            world,
+            box_scene,
             cfg: cfg.clone(),
             types: scene.objects.iter().map(|o| o.object_type).collect(),
             centers: scene.objects.iter().map(|o| o.best_box().center).collect(),
@@ -124,9 +124,9 @@ impl Sensor {
         })
     }
 
-    /// The ray-casting world.
-    pub fn world(&self) -> &World {
-        &self.world
+    /// The scene's boxes and room shell, prepared for ray casting.
+    pub fn box_scene(&self) -> &BoxScene {
+        &self.box_scene
     }
 
     /// The settings.
@@ -151,7 +151,7 @@ impl Sensor {
 
     /// Renders the noiseless depth and instance frame of `pose`.
     pub fn render(&self, pose: &Pose, frame: &mut Frame) {
-        self.world.render(&self.camera(pose), frame);
+        self.box_scene.render(&self.camera(pose), frame);
     }
 
     /// Renders `poses` in parallel (rayon, one [`Frame`] per worker) and calls `f` with each
@@ -181,7 +181,7 @@ impl Sensor {
         out: &mut ObservationBuf,
     ) {
         let cam = self.camera(pose);
-        self.world.render(&cam, &mut scratch.frame);
+        self.box_scene.render(&cam, &mut scratch.frame);
         let mut rng = self
             .cfg
             .noise
@@ -214,7 +214,7 @@ impl Sensor {
         acc.clear();
         acc.resize(n_obj, EMPTY);
         touched.clear();
-        let floor = self.world.floor_object() as u16;
+        let floor = self.box_scene.floor_object() as u16;
         // Clean horizontal distances need clean depth: compute them before noise.
         {
             let depth = frame.depth();
@@ -409,7 +409,7 @@ impl Sensor {
         if n.false_positive_rate > 0.0 && rng.random::<f32>() < n.false_positive_rate {
             let n_obj = self.types.len() as u16;
             let o = rng.random_range(0..n_obj);
-            if o as usize != self.world.floor_object()
+            if o as usize != self.box_scene.floor_object()
                 && out.detections.iter().all(|d| d.object != o)
             {
                 let bw = rng.random_range(2..=(cam.width / 3).max(2)) as u16;

@@ -50,7 +50,7 @@ proptest! {
     fn a_ray_hits_a_box_on_its_surface(b in arb_box(), ox in -4.0f32..4.0, oz in -4.0f32..4.0,
                                        f in (-0.4f32..0.4, -0.4f32..0.4, -0.4f32..0.4)) {
         let scene = box_scene(&[b]);
-        let world = World::new(&scene, 2.5).unwrap();
+        let boxes = BoxScene::new(&scene, 2.5).unwrap();
         let obb = scene.objects[1].best_box();
         let origin = Point3::new(ox, 1.5, oz);
         prop_assume!(!obb.contains(&origin, 0.01));
@@ -59,7 +59,7 @@ proptest! {
         // A box may reach below the floor; aim at a part above it.
         prop_assume!(target.y > 0.01);
         let dir = target - origin;
-        let hit = world.cast(&origin, &dir);
+        let hit = boxes.cast(&origin, &dir);
         prop_assert_eq!(hit.instance, 1);
         prop_assert!(hit.t > 0.0 && hit.t <= 1.0 + 1e-4);
         let p = origin + dir * hit.t;
@@ -135,7 +135,7 @@ proptest! {
         u in -0.9f32..0.9, v in -0.9f32..0.9, gap in 0.05f32..2.0,
     ) {
         let scene = box_scene(&[b]);
-        let world = World::new(&scene, 2.5).unwrap();
+        let boxes = BoxScene::new(&scene, 2.5).unwrap();
         let obb = scene.objects[1].best_box();
         let (a1, a2) = ((axis + 1) % 3, (axis + 2) % 3);
         let mut local = Vector3::zeros();
@@ -150,10 +150,10 @@ proptest! {
         // Keep the ray inside the room, above the floor and below the ceiling.
         prop_assume!(origin.y > 0.02 && origin.y < 2.4 && hit_point.y > 0.02);
         prop_assume!(origin.x.abs() < 4.8 && origin.z.abs() < 4.8);
-        let hit = world.cast(&origin, &dir);
+        let hit = boxes.cast(&origin, &dir);
         prop_assert_eq!(hit.instance, 1);
         prop_assert!((hit.t - gap).abs() < 1e-4, "t {} vs gap {}", hit.t, gap);
-        prop_assert!(world.cast(&origin, &(-dir)).instance != 1);
+        prop_assert!(boxes.cast(&origin, &(-dir)).instance != 1);
     }
 
     /// A flat surface square to the camera's forward axis, at any heading and pitch, shows the
@@ -178,9 +178,9 @@ proptest! {
         let mut scene = typed_scene(&[(ObjectType::Box, (0.0, 1.0, 0.0), (1.0, 1.0, 1.0), 0.0)]);
         scene.objects[1].obb = Some(scene_core::OrientedBox { obb, source: scene_core::ObbSource::Solved });
         scene.objects[1].aabb = obb.aabb();
-        let world = World::new(&scene, 2.5).unwrap();
+        let boxes = BoxScene::new(&scene, 2.5).unwrap();
         let mut f = Frame::default();
-        world.render(&cam, &mut f);
+        boxes.render(&cam, &mut f);
         prop_assert_eq!(f.instance_at(16, 16), 1, "the surface fills the centre");
         let mut seen = 0;
         for y in 0..32 {
@@ -295,8 +295,8 @@ proptest! {
 fn a_wall_facing_the_camera_has_constant_depth() {
     // The test room spans x, z in -5..5 (plus the grid's margin, inside it).
     let scene = box_scene(&[]);
-    let world = World::new(&scene, 2.5).unwrap();
-    let (lo, hi) = world.room();
+    let boxes = BoxScene::new(&scene, 2.5).unwrap();
+    let (lo, hi) = boxes.room();
     for (yaw, wall, along_z) in [
         (0.0, hi.z, true),
         (90.0, hi.x, false),
@@ -306,7 +306,7 @@ fn a_wall_facing_the_camera_has_constant_depth() {
         for (ex, ez) in [(0.0, 0.0), (1.3, -0.7)] {
             let cam = Camera::look(Point3::new(ex, 1.2, ez), yaw, 0.0, 90.0, 32, 32);
             let mut f = Frame::new(1, 1);
-            world.render(&cam, &mut f);
+            boxes.render(&cam, &mut f);
             let eye_along = if along_z { ez } else { ex };
             let expected = (wall - eye_along).abs();
             let mut walls = 0;

@@ -18,7 +18,7 @@
 //!
 //! - We have boxes, not meshes: box silhouettes are larger than the objects (a chair's box
 //!   hides what is seen through its legs), and open receptacles are approximated (see
-//!   [`crate::World`]).
+//!   [`crate::BoxScene`]).
 //! - We test every pixel, not the visibility points, so an object whose points are hidden
 //!   while another part shows differs (drawers, cabinets and the floor most often).
 //! - A pixel samples one ray; objects thinner than a pixel can be missed at low resolution.
