@@ -277,53 +277,17 @@ fn run(
         total: cfg.train.episodes,
         resumes: progress.resumes,
     };
-    let workers = cfg.workers();
     let loop_started = Instant::now();
-    let (tx, rx) = mpsc::channel();
     let start_frames = progress.frames;
-    let outcome = std::thread::scope(|scope| {
-        let mut handles = Vec::new();
-        for rank in 0..workers {
-            let tx = tx.clone();
-            let (ctx, shared, counters) = (&ctx, &shared, &counters);
-            handles.push(scope.spawn(move || {
-                let r = worker::worker(rank, ctx, shared, counters, &tx);
-                if r.is_err() {
-                    counters.stop.store(true, Ordering::SeqCst);
-                }
-                r
-            }));
-        }
-        drop(tx);
-        let monitored = monitor::monitor(
-            &ctx,
-            &shared,
-            &counters,
-            rx,
-            out,
-            &mut progress,
-            started,
-            progress_to,
-        );
-        if monitored.is_err() {
-            // The log or a checkpoint could not be written: stop the workers rather than
-            // train on without them.
-            counters.stop.store(true, Ordering::SeqCst);
-        }
-        let mut first_err = monitored.err();
-        for h in handles {
-            let r = h
-                .join()
-                .unwrap_or_else(|_| Err(Error::Worker("a worker panicked".into())));
-            if let Err(e) = r {
-                first_err.get_or_insert(e);
-            }
-        }
-        match first_err {
-            Some(e) => Err(e),
-            None => Ok(()),
-        }
-    });
+    let outcome = spawn_and_monitor(
+        &ctx,
+        &shared,
+        &counters,
+        out,
+        &mut progress,
+        started,
+        progress_to,
+    );
     outcome?;
     let train_seconds = loop_started.elapsed().as_secs_f64();
     // Final checkpoint.
@@ -346,6 +310,62 @@ fn run(
         steps_per_second: (progress.frames - start_frames) as f64 / train_seconds.max(1e-9),
         recent_success: progress.recent_success,
         checkpoint: ckpt,
+    })
+}
+
+/// Runs the workers on scoped threads and the monitor on this one until every worker stopped;
+/// the first error of any of them is the run's.
+fn spawn_and_monitor(
+    ctx: &Ctx<'_>,
+    shared: &Mutex<Shared>,
+    counters: &Counters,
+    out: &Path,
+    progress: &mut TrainState,
+    started: Instant,
+    progress_to: &dyn Progress,
+) -> Result<()> {
+    let (tx, rx) = mpsc::channel();
+    std::thread::scope(|scope| {
+        let mut handles = Vec::new();
+        for rank in 0..ctx.cfg.workers() {
+            let tx = tx.clone();
+            handles.push(scope.spawn(move || {
+                let r = worker::worker(rank, ctx, shared, counters, &tx);
+                if r.is_err() {
+                    counters.stop.store(true, Ordering::SeqCst);
+                }
+                r
+            }));
+        }
+        drop(tx);
+        let monitored = monitor::monitor(
+            ctx,
+            shared,
+            counters,
+            rx,
+            out,
+            progress,
+            started,
+            progress_to,
+        );
+        if monitored.is_err() {
+            // The log or a checkpoint could not be written: stop the workers rather than
+            // train on without them.
+            counters.stop.store(true, Ordering::SeqCst);
+        }
+        let mut first_err = monitored.err();
+        for h in handles {
+            let r = h
+                .join()
+                .unwrap_or_else(|_| Err(Error::Worker("a worker panicked".into())));
+            if let Err(e) = r {
+                first_err.get_or_insert(e);
+            }
+        }
+        match first_err {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
     })
 }
 

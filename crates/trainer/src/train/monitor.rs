@@ -90,6 +90,39 @@ pub(super) struct Window {
     clippy::too_many_arguments,
     reason = "the run's shared state, passed by parts"
 )]
+impl Window {
+    /// Adds one worker record to the window.
+    fn add(&mut self, event: Event) {
+        match event {
+            Event::Episode(r, terms) => {
+                self.episodes += 1;
+                self.successes += usize::from(r.success);
+                self.length += f64::from(r.length);
+                self.reward += f64::from(r.reward);
+                self.terms.step_penalty += f64::from(terms.step_penalty);
+                self.terms.success += f64::from(terms.success);
+                self.terms.partial_target += f64::from(terms.partial_target);
+                self.terms.partial_parents += f64::from(terms.partial_parents);
+                self.terms.shaping += f64::from(terms.shaping);
+            }
+            Event::Update {
+                loss,
+                steps,
+                grad_norm,
+                value_gap,
+            } => {
+                self.updates += 1;
+                for (a, l) in self.loss.iter_mut().zip(loss) {
+                    *a += f64::from(l);
+                }
+                self.steps += steps;
+                self.grad_norm += f64::from(grad_norm);
+                self.value_gap = self.value_gap.max(f64::from(value_gap));
+            }
+        }
+    }
+}
+
 pub(super) fn monitor(
     ctx: &Ctx<'_>,
     shared: &Mutex<Shared>,
@@ -120,31 +153,9 @@ pub(super) fn monitor(
     loop {
         let event = rx.recv_timeout(Duration::from_millis(200));
         match event {
-            Ok(Event::Episode(r, terms)) => {
-                done += 1;
-                w.episodes += 1;
-                w.successes += usize::from(r.success);
-                w.length += f64::from(r.length);
-                w.reward += f64::from(r.reward);
-                w.terms.step_penalty += f64::from(terms.step_penalty);
-                w.terms.success += f64::from(terms.success);
-                w.terms.partial_target += f64::from(terms.partial_target);
-                w.terms.partial_parents += f64::from(terms.partial_parents);
-                w.terms.shaping += f64::from(terms.shaping);
-            }
-            Ok(Event::Update {
-                loss,
-                steps,
-                grad_norm,
-                value_gap,
-            }) => {
-                w.updates += 1;
-                for (a, l) in w.loss.iter_mut().zip(loss) {
-                    *a += f64::from(l);
-                }
-                w.steps += steps;
-                w.grad_norm += f64::from(grad_norm);
-                w.value_gap = w.value_gap.max(f64::from(value_gap));
+            Ok(e) => {
+                done += u64::from(matches!(e, Event::Episode(..)));
+                w.add(e);
             }
             Err(RecvTimeoutError::Timeout) => {}
             Err(RecvTimeoutError::Disconnected) => break,
