@@ -47,8 +47,8 @@ impl SceneSet {
     }
 
     /// Loads (or prepares, on first use) `scenes` with perception settings `cfg`, keeping the
-    /// prepared files in `prepared_dir`. `progress` advances by one per scene and is told of
-    /// every rebuilt file.
+    /// prepared files in `prepared_dir`. `progress` counts states (loaded or rendered) and is
+    /// told of every rebuilt file.
     ///
     /// # Errors
     /// Scene loading, preparation and I/O errors; as [`SceneSet::new`].
@@ -60,16 +60,24 @@ impl SceneSet {
         progress: &dyn Progress,
     ) -> Result<SceneSet> {
         let vocab = Vocabulary::load(data)?;
-        progress.start("scenes", scenes.len() as u64);
+        let loaded = scenes
+            .iter()
+            .map(|id| data.load_scene(*id))
+            .collect::<std::result::Result<Vec<_>, _>>()?;
+        let states: usize = loaded
+            .iter()
+            .map(|s| s.grid.len() * 8 * cfg.nav.horizons.len())
+            .sum();
+        progress.start("states", states as u64);
         let mut prepared = Vec::with_capacity(scenes.len());
-        for id in scenes {
-            let scene = data.load_scene(*id)?;
-            let (p, how) = PreparedScene::load_or_build(prepared_dir, &scene, &vocab, cfg, None)?;
+        for scene in &loaded {
+            progress.advance(0, &scene.name);
+            let (p, how) =
+                PreparedScene::load_or_build(prepared_dir, scene, &vocab, cfg, progress)?;
             if let Provenance::Rebuilt(why) = how {
-                progress.note(&format!("{id}: rebuilt ({why})"));
+                progress.note(&format!("{}: rebuilt ({why})", scene.name));
             }
             prepared.push(Arc::new(p));
-            progress.advance(1, &id.to_string());
         }
         progress.finish();
         SceneSet::new(prepared)

@@ -5,11 +5,13 @@ use std::io::Write as _;
 use std::path::PathBuf;
 
 use anyhow::Context as _;
+use nav_env::episodes::generate;
 use reward_shaping::TargetSet;
 use scene_core::{DataDir, SceneId, Split, SplitPart};
 use trainer::config::RunConfig;
-use trainer::episodes::generate;
-use trainer::world::load_world;
+use trainer::setup::load_scenes;
+
+use crate::progress::Reporter;
 
 /// Arguments of `objnav episodes`.
 #[derive(Debug, clap::Args)]
@@ -41,6 +43,9 @@ pub(crate) struct Args {
     /// The episode file to write.
     #[arg(long)]
     out: PathBuf,
+    /// No progress output.
+    #[arg(long)]
+    quiet: bool,
 }
 
 /// Runs `objnav episodes`.
@@ -64,7 +69,7 @@ pub(crate) fn run(args: Args, data: &DataDir) -> anyhow::Result<()> {
     let mut cfg = RunConfig::default();
     cfg.perception.resolution = args.resolution;
     cfg.scenes.prepared_dir = args.prepared.clone();
-    let world = load_world(&cfg, data, &scenes, true)?;
+    let world = load_scenes(&cfg, data, &scenes, &Reporter::new(args.quiet))?;
     let t = |room| targets.targets(room);
     let set = generate(
         world.tasks(),

@@ -1,20 +1,73 @@
-//! `objnav eval`: scores trained runs on a fixed episode set, with mean and standard
-//! deviation over runs.
+//! `objnav eval`: scores trained runs (or a baseline policy) on a fixed episode set, with mean
+//! and standard deviation over runs.
 
 use std::io::Write as _;
 use std::path::PathBuf;
 
 use anyhow::Context as _;
-use scene_core::{DataDir, RoomType};
-use trainer::eval::{EvalOverrides, evaluate_run};
-use trainer::metrics::{PathMetric, RunStats, Summary};
+use nav_env::metrics::{PathMetric, Rates, RunStats, Summary};
+use scene_core::{DataDir, RoomType, SceneId};
+use trainer::config::RunConfig;
+use trainer::eval::{Baseline, EvalOverrides, evaluate_baseline, evaluate_run};
+
+use crate::progress::Reporter;
+
+/// What `--policy` accepts: a trained run's model, or a baseline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum PolicyArg {
+    /// The latest checkpoint of each run folder.
+    Model,
+    /// A baseline of nav-env.
+    Baseline(Baseline),
+}
+
+impl std::str::FromStr for PolicyArg {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s == "model" {
+            return Ok(PolicyArg::Model);
+        }
+        s.parse::<Baseline>().map(PolicyArg::Baseline).map_err(|_| {
+            let mut names = vec!["model"];
+            names.extend(Baseline::ALL.iter().map(|b| b.name()));
+            format!("unknown policy `{s}`; expected one of {}", names.join(", "))
+        })
+    }
+}
+
+/// The possible values of `--policy`, with their help, for clap.
+fn policy_values() -> clap::builder::PossibleValuesParser {
+    let mut values =
+        vec![clap::builder::PossibleValue::new("model").help("the latest checkpoint of each run")];
+    for (name, help) in nav_env::policy::BASELINES {
+        values.push(clap::builder::PossibleValue::new(*name).help(*help));
+    }
+    clap::builder::PossibleValuesParser::new(values)
+}
 
 /// Arguments of `objnav eval`.
 #[derive(Debug, clap::Args)]
 pub(crate) struct Args {
-    /// Run folders (from `objnav train`); several give mean and standard deviation.
-    #[arg(required = true)]
+    /// Run folders (from `objnav train`); several give mean and standard deviation. A baseline
+    /// policy needs none (it uses --config or the defaults).
     runs: Vec<PathBuf>,
+    /// Who acts: the runs' trained model, or a baseline (random: the floor, oracle: the
+    /// ceiling, SR and SPL 100 %).
+    #[arg(long, default_value = "model", value_parser = policy_values())]
+    policy: String,
+    /// With a baseline: the run configuration whose scenes, perception, reward and `[eval]`
+    /// settings to use (default: the defaults, i.e. the paper split's 40 test scenes).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// With a baseline: evaluate on these scenes' generated episodes only.
+    #[arg(long, num_args = 1..)]
+    scenes: Vec<SceneId>,
+    /// With a baseline: frame resolution of the prepared observations.
+    #[arg(long)]
+    resolution: Option<u32>,
+    /// With a baseline: folder of the prepared-scene files.
+    #[arg(long)]
+    prepared: Option<PathBuf>,
     /// An episode file (see the README) instead of the run's generated evaluation set.
     #[arg(long)]
     episodes: Option<PathBuf>,
@@ -41,28 +94,66 @@ pub(crate) struct Args {
 
 /// Runs `objnav eval`.
 pub(crate) fn run(args: Args, data: &DataDir) -> anyhow::Result<()> {
+    let policy: PolicyArg = args.policy.parse().map_err(anyhow::Error::msg)?;
     let overrides = EvalOverrides {
         greedy: args.greedy.then_some(true),
         per_room: args.per_room,
         seed: args.seed,
         path_metric: args.metres.then_some(PathMetric::Metres),
         name: None,
-        progress: !args.quiet,
     };
+    let progress = Reporter::new(args.quiet);
     let mut out = std::io::stdout().lock();
     let mut summaries = Vec::new();
-    for run in &args.runs {
-        let (report, path) = evaluate_run(run, data, args.episodes.as_deref(), &overrides)
-            .with_context(|| format!("evaluating {}", run.display()))?;
-        writeln!(
-            out,
-            "{} (checkpoint at {} episodes) → {}",
-            run.display(),
-            report.trained_episodes,
-            path.display()
-        )?;
-        table(&mut out, report.headline())?;
-        summaries.push(report.headline().clone());
+    match policy {
+        PolicyArg::Baseline(b) => {
+            anyhow::ensure!(
+                args.runs.is_empty(),
+                "--policy {} evaluates no run folder; drop {}",
+                b.name(),
+                args.runs[0].display()
+            );
+            let cfg = baseline_config(&args)?;
+            let report = evaluate_baseline(
+                &cfg,
+                data,
+                args.episodes.as_deref(),
+                b,
+                &overrides,
+                &progress,
+            )
+            .with_context(|| format!("evaluating the {} policy", b.name()))?;
+            writeln!(out, "{} policy on {}", b.name(), report.episodes)?;
+            table(&mut out, report.headline())?;
+            summaries.push(report.headline().clone());
+        }
+        PolicyArg::Model => {
+            anyhow::ensure!(
+                !args.runs.is_empty(),
+                "name at least one run folder (or a baseline: --policy random|oracle)"
+            );
+            anyhow::ensure!(
+                args.config.is_none()
+                    && args.scenes.is_empty()
+                    && args.resolution.is_none()
+                    && args.prepared.is_none(),
+                "--config, --scenes, --resolution and --prepared go with a baseline policy; a run is evaluated with its own configuration"
+            );
+            for run in &args.runs {
+                let (report, path) =
+                    evaluate_run(run, data, args.episodes.as_deref(), &overrides, &progress)
+                        .with_context(|| format!("evaluating {}", run.display()))?;
+                writeln!(
+                    out,
+                    "{} (checkpoint at {} episodes) → {}",
+                    run.display(),
+                    report.trained_episodes,
+                    path.display()
+                )?;
+                table(&mut out, report.headline())?;
+                summaries.push(report.headline().clone());
+            }
+        }
     }
     let stats = RunStats::of(&summaries);
     if summaries.len() > 1 {
@@ -85,11 +176,31 @@ pub(crate) fn run(args: Args, data: &DataDir) -> anyhow::Result<()> {
         )?;
     }
     if let Some(p) = &args.json {
-        let v = serde_json::json!({ "runs": args.runs, "summaries": summaries, "stats": stats });
+        let v = serde_json::json!({ "runs": args.runs, "policy": args.policy, "summaries": summaries, "stats": stats });
         std::fs::write(p, serde_json::to_string_pretty(&v)?)
             .with_context(|| format!("writing {}", p.display()))?;
     }
     Ok(())
+}
+
+/// The configuration a baseline is evaluated under: `--config` or the defaults, with the
+/// command line's scenes, resolution and prepared folder.
+fn baseline_config(args: &Args) -> anyhow::Result<RunConfig> {
+    let mut cfg = match &args.config {
+        Some(p) => RunConfig::load(p)?,
+        None => RunConfig::default(),
+    };
+    if !args.scenes.is_empty() {
+        cfg.scenes.eval = args.scenes.clone();
+    }
+    if let Some(r) = args.resolution {
+        cfg.perception.resolution = r;
+    }
+    if let Some(p) = &args.prepared {
+        cfg.scenes.prepared_dir = p.clone();
+    }
+    cfg.validate()?;
+    Ok(cfg)
 }
 
 fn table(out: &mut impl std::io::Write, s: &Summary) -> anyhow::Result<()> {
@@ -103,10 +214,7 @@ fn table(out: &mut impl std::io::Write, s: &Summary) -> anyhow::Result<()> {
         "  {:<12} {:>8} {:>7} {:>7} {:>8} {:>9} {:>9}",
         "", "episodes", "SR %", "SPL %", "L≥5 eps", "SR L≥5 %", "SPL L≥5 %"
     )?;
-    let row = |out: &mut dyn std::io::Write,
-               name: &str,
-               all: &trainer::metrics::Rates,
-               long: &trainer::metrics::Rates| {
+    let row = |out: &mut dyn std::io::Write, name: &str, all: &Rates, long: &Rates| {
         writeln!(
             out,
             "  {:<12} {:>8} {:>7.1} {:>7.1} {:>8} {:>9.1} {:>9.1}",

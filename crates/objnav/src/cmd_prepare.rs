@@ -6,10 +6,11 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use anyhow::Context;
-use indicatif::{ProgressBar, ProgressStyle};
 use perception::vocab::Vocabulary;
 use perception::{PerceptionConfig, PreparedScene, Provenance};
-use scene_core::{DataDir, SceneId};
+use scene_core::{DataDir, Progress as _, SceneId};
+
+use crate::progress::Reporter;
 
 /// Arguments of `objnav prepare`.
 #[derive(Debug, clap::Args)]
@@ -26,6 +27,9 @@ pub(crate) struct Args {
     /// Output folder for the prepared-scene files.
     #[arg(long, default_value = "prepared")]
     out: PathBuf,
+    /// No progress output.
+    #[arg(long)]
+    quiet: bool,
 }
 
 /// Runs `objnav prepare`.
@@ -59,40 +63,26 @@ pub(crate) fn run(args: Args, data: &DataDir) -> anyhow::Result<()> {
         .iter()
         .map(|s| s.grid.len() * 8 * cfg.nav.horizons.len())
         .sum();
-    let bar = ProgressBar::new(states as u64);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{msg:>14} [{elapsed_precise}] {wide_bar} {pos}/{len} states ({per_sec}, eta {eta})",
-        )
-        .context("progress bar template")?,
-    );
+    let bar = Reporter::new(args.quiet);
+    bar.start("states", states as u64);
     let (mut loaded, mut built) = (0, 0);
-    let mut rebuilt = Vec::new();
     for scene in &scenes {
-        bar.set_message(scene.name.clone());
+        bar.advance(0, &scene.name);
         let (prepared, provenance) =
-            PreparedScene::load_or_build(&args.out, scene, &vocab, &cfg, Some(&bar))
+            PreparedScene::load_or_build(&args.out, scene, &vocab, &cfg, &bar)
                 .with_context(|| format!("preparing {}", scene.name))?;
         match provenance {
             Provenance::Loaded => loaded += 1,
             Provenance::BuiltMissing => built += 1,
             Provenance::Rebuilt(why) => {
                 built += 1;
-                // Shown above the bar on a terminal; repeated after it for logs, where the
-                // bar's own lines are hidden.
-                bar.println(format!("{}: rebuilt ({why})", scene.name));
-                rebuilt.push(format!("{}: rebuilt ({why})", scene.name));
+                bar.note(&format!("{}: rebuilt ({why})", scene.name));
             }
         }
         drop(prepared);
     }
-    bar.finish_and_clear();
+    bar.finish();
     let mut out = std::io::stdout().lock();
-    if bar.is_hidden() {
-        for line in &rebuilt {
-            writeln!(out, "{line}")?;
-        }
-    }
     writeln!(
         out,
         "{} scenes in {}: {built} built, {loaded} up to date ({states} states at {} px)",

@@ -9,6 +9,8 @@ use reward_shaping::RewardConfig;
 use scene_core::{DataDir, SceneId};
 use trainer::config::RunConfig;
 
+use crate::progress::Reporter;
+
 /// Arguments of `objnav train`.
 #[derive(Debug, clap::Args)]
 pub(crate) struct Args {
@@ -145,11 +147,13 @@ pub(crate) fn run(args: Args, data: &DataDir) -> anyhow::Result<()> {
             checkpoint_every: args.checkpoint_every,
             progress: args.quiet.then_some(false),
         };
-        trainer::train::resume_with(data, &out_dir, &overrides)
+        let progress = Reporter::new(args.quiet || !saved_progress(&out_dir));
+        trainer::train::resume_with(data, &out_dir, &overrides, &progress)
             .with_context(|| format!("resuming {}", out_dir.display()))?
     } else {
         let cfg = config(&args)?;
-        trainer::train::train(&cfg, data, &out_dir)
+        let progress = Reporter::new(!cfg.train.progress);
+        trainer::train::train(&cfg, data, &out_dir, &progress)
             .with_context(|| format!("training into {}", out_dir.display()))?
     };
     let mut out = std::io::stdout().lock();
@@ -165,4 +169,10 @@ pub(crate) fn run(args: Args, data: &DataDir) -> anyhow::Result<()> {
     )?;
     writeln!(out, "checkpoint: {}", report.checkpoint.display())?;
     Ok(())
+}
+
+/// Whether the run in `out` was started with progress reports (`train.progress`); a folder
+/// whose configuration cannot be read reports progress (the resume then fails with the reason).
+fn saved_progress(out: &std::path::Path) -> bool {
+    RunConfig::load_run(out).map_or(true, |c| c.train.progress)
 }

@@ -29,6 +29,7 @@ mod cmd_prepare;
 mod cmd_render;
 mod cmd_train;
 mod map;
+mod progress;
 
 #[derive(Parser)]
 #[command(

@@ -74,7 +74,6 @@ pub(crate) fn draw(scene: &Scene, cfg: &NavConfig, pose: Option<&AgentState>) ->
         s.x * s.z
     };
     order.sort_by(|a, b| area(*b).total_cmp(&area(*a)));
-    let mut labels: Vec<(f32, f32, f32, f32)> = Vec::new();
     for &i in &order {
         let o = &scene.objects[i];
         let colour = type_colour(o.object_type.index());
@@ -87,7 +86,25 @@ pub(crate) fn draw(scene: &Scene, cfg: &NavConfig, pose: Option<&AgentState>) ->
             line(&mut img, a, c, darken(colour));
         }
     }
-    // Labels after all boxes, skipping any that would overlap an earlier one.
+    draw_labels(&mut img, scene, &view, &order);
+    if let Some(s) = pose {
+        draw_agent(&mut img, &view, cfg, s);
+    }
+    let caption = format!(
+        "{} ({}): {} objects, {} reachable points, {:.2} m grid",
+        scene.name,
+        scene.room_type,
+        scene.objects.len(),
+        scene.grid.len(),
+        step
+    );
+    text(&mut img, 4.0, (h - 11) as f32, &caption, Rgb([0, 0, 0]));
+    img
+}
+
+/// Type names over the boxes (after all boxes), skipping any that would overlap an earlier one.
+fn draw_labels(img: &mut RgbImage, scene: &Scene, view: &View, order: &[usize]) {
+    let mut labels: Vec<(f32, f32, f32, f32)> = Vec::new();
     for &i in order.iter().rev() {
         let o = &scene.objects[i];
         let name = o.object_type.name();
@@ -102,7 +119,7 @@ pub(crate) fn draw(scene: &Scene, cfg: &NavConfig, pose: Option<&AgentState>) ->
         }
         labels.push(r);
         fill_rect(
-            &mut img,
+            img,
             r.0 - 1.0,
             r.1 - 1.0,
             r.2 + 1.0,
@@ -111,34 +128,26 @@ pub(crate) fn draw(scene: &Scene, cfg: &NavConfig, pose: Option<&AgentState>) ->
             0.7,
         );
         text(
-            &mut img,
+            img,
             r.0,
             r.1,
             name,
             darken(type_colour(o.object_type.index())),
         );
     }
-    if let Some(s) = pose {
-        let p = cfg.pose(s);
-        let (cx, cy) = view.px(p.position.x, p.position.z);
-        let yaw = p.yaw_deg.to_radians();
-        // Heading in image space: +z is up (−row), +x right.
-        let (dx, dy) = (yaw.sin(), -yaw.cos());
-        let tip = (cx + dx * 22.0, cy + dy * 22.0);
-        let left = (cx - dy * 8.0 - dx * 4.0, cy + dx * 8.0 - dy * 4.0);
-        let right = (cx + dy * 8.0 - dx * 4.0, cy - dx * 8.0 - dy * 4.0);
-        fill_polygon(&mut img, &[tip, left, right], Rgb([200, 30, 30]), 1.0);
-    }
-    let caption = format!(
-        "{} ({}): {} objects, {} reachable points, {:.2} m grid",
-        scene.name,
-        scene.room_type,
-        scene.objects.len(),
-        scene.grid.len(),
-        step
-    );
-    text(&mut img, 4.0, (h - 11) as f32, &caption, Rgb([0, 0, 0]));
-    img
+}
+
+/// The agent at state `s`: an arrow along its heading.
+fn draw_agent(img: &mut RgbImage, view: &View, cfg: &NavConfig, s: &AgentState) {
+    let p = cfg.pose(s);
+    let (cx, cy) = view.px(p.position.x, p.position.z);
+    let yaw = p.yaw_deg.to_radians();
+    // Heading in image space: +z is up (−row), +x right.
+    let (dx, dy) = (yaw.sin(), -yaw.cos());
+    let tip = (cx + dx * 22.0, cy + dy * 22.0);
+    let left = (cx - dy * 8.0 - dx * 4.0, cy + dx * 8.0 - dy * 4.0);
+    let right = (cx + dy * 8.0 - dx * 4.0, cy - dx * 8.0 - dy * 4.0);
+    fill_polygon(img, &[tip, left, right], Rgb([200, 30, 30]), 1.0);
 }
 
 /// A distinct, stable colour per type index (golden-angle hues).

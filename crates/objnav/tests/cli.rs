@@ -110,10 +110,15 @@ fn train_resume_and_eval_through_the_binary() {
     let run = dir.path().join("run");
     let run_s = run.to_str().unwrap();
     let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/quick.toml");
+    // Prepared files go to the temporary folder, never into the source tree.
+    let prepared = dir.path().join("prepared");
+    let prepared_s = prepared.to_str().unwrap();
     let o = objnav(&[
         "train",
         "--config",
         config,
+        "--prepared",
+        prepared_s,
         "--episodes",
         "40",
         "--workers",
@@ -165,6 +170,8 @@ fn train_resume_and_eval_through_the_binary() {
         "6",
         "--resolution",
         "64",
+        "--prepared",
+        prepared_s,
         "--out",
         episodes_file.to_str().unwrap(),
     ]);
@@ -189,4 +196,48 @@ fn train_resume_and_eval_through_the_binary() {
     let o = objnav(&["eval", dir.path().to_str().unwrap()]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("not a run folder"), "{}", stderr(&o));
+}
+
+/// The baselines go through the same evaluation as trained runs: the oracle is perfect, the
+/// random policy is not, and a baseline takes no run folder.
+#[test]
+fn baseline_policies_through_the_binary() {
+    let dir = tempfile::tempdir().unwrap();
+    let prepared = dir.path().join("prepared");
+    let common = [
+        "--scenes",
+        "FloorPlan425",
+        "--per-room",
+        "20",
+        "--resolution",
+        "32",
+        "--prepared",
+        prepared.to_str().unwrap(),
+        "--quiet",
+    ];
+    let run = |policy: &str| {
+        let mut args = vec!["eval", "--policy", policy];
+        args.extend(common);
+        let o = objnav(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let oracle = run("oracle");
+    let all = oracle
+        .lines()
+        .find(|l| l.trim_start().starts_with("all"))
+        .unwrap();
+    let cols: Vec<&str> = all.split_whitespace().collect();
+    assert_eq!(&cols[1..4], &["20", "100.0", "100.0"], "{oracle}");
+    let random = run("random");
+    assert!(random.starts_with("random policy"), "{random}");
+    let o = objnav(&["eval", "--policy", "oracle", "some-run"]);
+    assert!(
+        stderr(&o).contains("evaluates no run folder"),
+        "{}",
+        stderr(&o)
+    );
+    let o = objnav(&["eval", "--policy", "bogus"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("oracle"), "{}", stderr(&o));
 }
