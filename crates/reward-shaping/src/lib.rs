@@ -10,10 +10,13 @@
 //! - [`Reward`]: an immutable, shareable spec with an explicit per-episode memory the caller
 //!   owns; [`NoReward`], [`Sum`] and [`Scaled`] come with it.
 //! - The variants: [`Binary`] (r_bin), [`ParentReward`] (r_base), [`DepthReward`] (r_depth),
-//!   [`AreaReward`] (r_area) with a [`Payout`] rule, [`ReferenceReward`] (the reference code,
+//!   [`AreaReward`] (r_area) with a [`Payout`] rule (the last three are one
+//!   [`PartialReward`] with a different [`Measure`]), [`ReferenceReward`] (the reference code,
 //!   quirks included), [`GeodesicReward`] and [`PotentialReward`].
 //! - [`RewardConfig`] (serde, TOML-friendly) builds an [`AnyReward`], which the trainer holds
-//!   without generics, with an [`AnyMemory`] per running episode.
+//!   without generics, with an [`AnyMemory`] per running episode. [`reward_kinds`] is the
+//!   table of kinds (name, help, parsing, constructor) that configuration reads;
+//!   [`kind_names`] lists the names for a command line.
 //! - [`RelationPrior`]: Pr(t | p) derived from a split's training scenes or read from a table;
 //!   [`TargetSet`]: the target types per room type.
 //!
@@ -72,8 +75,8 @@ mod visited;
 pub use area::{AreaConfig, AreaReward, area_factor};
 pub use binary::{Binary, BinaryConfig};
 pub use config::{
-    AnyMemory, AnyReward, PriorConfig, PriorSource, REWARD_KINDS, RewardConfig, ScaledConfig,
-    SumConfig,
+    AnyMemory, AnyReward, PriorConfig, PriorSource, REWARD_KINDS, RewardConfig, RewardKindInfo,
+    ScaledConfig, SumConfig, kind_names, reward_kind, reward_kinds,
 };
 pub use context::{Privileged, Sighting, StateKey, StepContext};
 pub use depth::{DepthConfig, DepthReward, depth_factor};
