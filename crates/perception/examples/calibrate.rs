@@ -8,7 +8,9 @@ use perception::calibrate::{Agreement, calibrate_scene};
 use rayon::prelude::*;
 use scene_core::{DataDir, SceneId};
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
+/// The settings of the command line: `[fov] [resolution] [vis_dist] [eye_offset]`, and
+/// `SEEN_POINT` for the seen-point rule.
+fn config_from_args() -> Result<PerceptionConfig, Box<dyn std::error::Error>> {
     let args: Vec<f32> = std::env::args()
         .skip(1)
         .map(|a| a.parse::<f32>())
@@ -29,6 +31,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if std::env::var_os("SEEN_POINT").is_some() {
         cfg.visibility_rule = perception::VisibilityRule::SeenPoint;
     }
+    Ok(cfg)
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let cfg = config_from_args()?;
     let data = DataDir::discover(None)?;
     let yaw_step: f32 = std::env::var("YAW_STEP").map_or(Ok(45.0), |v| v.parse())?;
     let yaws: Vec<f32> = (0..(360.0 / yaw_step) as u32)

@@ -32,13 +32,34 @@ pub struct Sensor {
 pub struct Scratch {
     /// The last rendered frame (after depth noise).
     pub frame: Frame,
+    objects: Objects,
+    tables: Tables,
+}
+
+/// Per-object accumulators of one frame, and the objects in frame.
+#[derive(Debug, Clone, Default)]
+struct Objects {
     acc: Vec<Acc>,
     touched: Vec<u16>,
+}
+
+/// Summed-area tables of one frame's depth and valid pixels (`sw` = width + 1 columns), and
+/// per-cell channel counts and depth sums.
+#[derive(Debug, Clone, Default)]
+struct Tables {
+    sw: usize,
     sum: Vec<f64>,
     valid: Vec<u32>,
     counts: Vec<u32>,
     cell_sum: Vec<f32>,
     cell_valid: Vec<u32>,
+}
+
+impl Tables {
+    /// Mean of the valid depths inside a box (0 when none is valid).
+    fn box_mean(&self, bbox: [u16; 4]) -> f32 {
+        box_mean(&self.sum, &self.valid, self.sw, bbox)
+    }
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -199,67 +220,89 @@ impl Sensor {
         out: &mut ObservationBuf,
         mut rng: Option<&mut rand_chacha::ChaCha8Rng>,
     ) {
-        let n_obj = self.types.len();
         let Scratch {
             frame,
-            acc,
-            touched,
+            objects,
+            tables,
+        } = scratch;
+        let floor = self.box_scene.floor_object() as u16;
+        // Clean horizontal distances need clean depth: compute them before noise.
+        self.measure_objects(cam, frame, floor, objects);
+        if let Some(r) = rng.as_deref_mut() {
+            apply_depth_noise(&self.cfg.noise, frame.depth_mut(), r);
+        }
+        self.sum_depths(frame, floor, objects, tables);
+        self.feature_map(frame, tables, out);
+        self.detect(cam, floor, objects, tables, out);
+        if let Some(r) = rng
+            && self.cfg.noise.detector_on()
+        {
+            self.detector_noise(cam, r, tables, out);
+        }
+        self.context(cam, out);
+    }
+
+    /// Per object in frame (the floor's pixels counted as the floor object's): pixel count,
+    /// pixel box and the smallest horizontal distance of a seen point, from the clean depth.
+    fn measure_objects(&self, cam: &Camera, frame: &Frame, floor: u16, objects: &mut Objects) {
+        let Objects { acc, touched } = objects;
+        let (w, h) = (frame.width() as usize, frame.height() as usize);
+        acc.clear();
+        acc.resize(self.types.len(), EMPTY);
+        touched.clear();
+        let depth = frame.depth();
+        let inst = frame.instance();
+        for y in 0..h {
+            let v = cam.v_of(y as f32);
+            let row = y * w;
+            for x in 0..w {
+                let id = inst[row + x];
+                let obj = if is_object(id) {
+                    id
+                } else if id == FLOOR {
+                    floor
+                } else {
+                    continue;
+                };
+                let a = &mut acc[usize::from(obj)];
+                if a.pixels == 0 {
+                    touched.push(obj);
+                }
+                a.pixels += 1;
+                a.x0 = a.x0.min(x as u16);
+                a.x1 = a.x1.max(x as u16 + 1);
+                a.y0 = a.y0.min(y as u16);
+                a.y1 = a.y1.max(y as u16 + 1);
+                let t = depth[row + x];
+                let d = cam.dir_uv(cam.u_of(x as f32), v);
+                let (dx, dz) = (t * d.x, t * d.z);
+                a.hd2 = a.hd2.min(dx * dx + dz * dz);
+            }
+        }
+    }
+
+    /// From the (possibly noisy) depth: the summed-area tables of depth and of valid
+    /// (non-missing) pixels, per-object depth sums, and per-cell channel counts and depth
+    /// sums.
+    fn sum_depths(&self, frame: &Frame, floor: u16, objects: &mut Objects, tables: &mut Tables) {
+        let (w, h) = (frame.width() as usize, frame.height() as usize);
+        let acc = &mut objects.acc;
+        let Tables {
+            sw,
             sum,
             valid,
             counts,
             cell_sum,
             cell_valid,
-        } = scratch;
-        let (w, h) = (frame.width() as usize, frame.height() as usize);
-        acc.clear();
-        acc.resize(n_obj, EMPTY);
-        touched.clear();
-        let floor = self.box_scene.floor_object() as u16;
-        // Clean horizontal distances need clean depth: compute them before noise.
-        {
-            let depth = frame.depth();
-            let inst = frame.instance();
-            for y in 0..h {
-                let v = cam.v_of(y as f32);
-                let row = y * w;
-                for x in 0..w {
-                    let id = inst[row + x];
-                    let obj = if is_object(id) {
-                        id
-                    } else if id == FLOOR {
-                        floor
-                    } else {
-                        continue;
-                    };
-                    let a = &mut acc[usize::from(obj)];
-                    if a.pixels == 0 {
-                        touched.push(obj);
-                    }
-                    a.pixels += 1;
-                    a.x0 = a.x0.min(x as u16);
-                    a.x1 = a.x1.max(x as u16 + 1);
-                    a.y0 = a.y0.min(y as u16);
-                    a.y1 = a.y1.max(y as u16 + 1);
-                    let t = depth[row + x];
-                    let d = cam.dir_uv(cam.u_of(x as f32), v);
-                    let (dx, dz) = (t * d.x, t * d.z);
-                    a.hd2 = a.hd2.min(dx * dx + dz * dz);
-                }
-            }
-        }
-        if let Some(r) = rng.as_deref_mut() {
-            apply_depth_noise(&self.cfg.noise, frame.depth_mut(), r);
-        }
-        // Summed-area tables of depth and of valid (non-missing) pixels; per-object depth
-        // sums; per-cell channel counts and depth sums.
-        let (sw, sh) = (w + 1, h + 1);
+        } = tables;
+        *sw = w + 1;
+        let (sw, sh) = (*sw, h + 1);
         sum.clear();
         sum.resize(sw * sh, 0.0);
         valid.clear();
         valid.resize(sw * sh, 0);
-        let channels = self.nodes + 1;
         counts.clear();
-        counts.resize(channels * CELLS, 0);
+        counts.resize((self.nodes + 1) * CELLS, 0);
         cell_sum.clear();
         cell_sum.resize(CELLS, 0.0);
         cell_valid.clear();
@@ -307,7 +350,12 @@ impl Sensor {
                 valid[s] = valid[s - sw] + row_valid;
             }
         }
-        // Feature map.
+    }
+
+    /// The feature map: per cell, each channel's fraction of the pixels and the mean depth.
+    fn feature_map(&self, frame: &Frame, tables: &Tables, out: &mut ObservationBuf) {
+        let (w, h) = (frame.width() as usize, frame.height() as usize);
+        let channels = self.nodes + 1;
         out.semantic.clear();
         out.semantic.resize(channels * CELLS, 0);
         out.cell_depth.clear();
@@ -318,16 +366,28 @@ impl Sensor {
             let cols = (cx + 1) * w / GRID - cx * w / GRID;
             let total = (rows * cols) as f32;
             for c in 0..channels {
-                let k = counts[c * CELLS + cell];
+                let k = tables.counts[c * CELLS + cell];
                 if k > 0 {
                     out.semantic[c * CELLS + cell] = (k as f32 / total * 255.0).round() as u8;
                 }
             }
-            if cell_valid[cell] > 0 {
-                out.cell_depth[cell] = cell_sum[cell] / cell_valid[cell] as f32;
+            if tables.cell_valid[cell] > 0 {
+                out.cell_depth[cell] = tables.cell_sum[cell] / tables.cell_valid[cell] as f32;
             }
         }
-        // Detections.
+    }
+
+    /// One detection per object in frame, in object order, and the visible ones under the
+    /// visibility rule.
+    fn detect(
+        &self,
+        cam: &Camera,
+        floor: u16,
+        objects: &mut Objects,
+        tables: &Tables,
+        out: &mut ObservationBuf,
+    ) {
+        let Objects { acc, touched } = objects;
         touched.sort_unstable();
         out.detections.clear();
         out.visible.clear();
@@ -356,7 +416,7 @@ impl Sensor {
                 spurious: false,
                 bbox,
                 pixels: a.pixels,
-                box_depth: box_mean(sum, valid, sw, bbox),
+                box_depth: tables.box_mean(bbox),
                 object_depth: if a.valid > 0 {
                     a.depth / a.valid as f32
                 } else {
@@ -366,21 +426,13 @@ impl Sensor {
                 horizontal_distance: hd2.sqrt(),
             });
         }
-        if let Some(r) = rng
-            && self.cfg.noise.detector_on()
-        {
-            self.detector_noise(cam, r, sum, valid, sw, out);
-        }
-        self.context(cam, out);
     }
 
     fn detector_noise(
         &self,
         cam: &Camera,
         rng: &mut impl Rng,
-        sum: &[f64],
-        valid: &[u32],
-        sw: usize,
+        tables: &Tables,
         out: &mut ObservationBuf,
     ) {
         let n = &self.cfg.noise;
@@ -403,7 +455,7 @@ impl Sensor {
                 let nx1 = j(x1, bw, w).max(nx0 + 1.0);
                 let ny1 = j(y1, bh, h).max(ny0 + 1.0);
                 d.bbox = [nx0 as u16, ny0 as u16, nx1 as u16, ny1 as u16];
-                d.box_depth = box_mean(sum, valid, sw, d.bbox);
+                d.box_depth = tables.box_mean(d.bbox);
             }
         }
         if n.false_positive_rate > 0.0 && rng.random::<f32>() < n.false_positive_rate {
@@ -417,7 +469,7 @@ impl Sensor {
                 let x0 = rng.random_range(0..=(cam.width as u16 - bw));
                 let y0 = rng.random_range(0..=(cam.height as u16 - bh));
                 let bbox = [x0, y0, x0 + bw, y0 + bh];
-                let depth = box_mean(sum, valid, sw, bbox);
+                let depth = tables.box_mean(bbox);
                 let det = Detection {
                     object: o,
                     object_type: self.types[usize::from(o)],
