@@ -33,7 +33,7 @@ pub enum Error {
         /// The file.
         path: PathBuf,
         /// Why it was rejected.
-        reason: String,
+        reason: PrepIssue,
     },
     /// The scene cannot be rendered (too many objects for 16-bit instance ids, or no floor).
     #[error("scene {scene}: {reason}")]
@@ -55,6 +55,96 @@ pub enum Error {
     /// An error from scene-core (for example an invalid navigation config).
     #[error(transparent)]
     SceneCore(#[from] scene_core::Error),
+}
+
+/// Why a prepared-scene file was rejected: the `reason` of [`Error::Prepared`], and what
+/// [`crate::PreparedScene::load_or_build`] reports (as text) when it rebuilds a file.
+///
+/// Every kind but [`PrepIssue::Mismatch`] means the file is damaged, of another format or
+/// unreadable; `Mismatch` means it is intact but stale.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PrepIssue {
+    /// The file is shorter than the fixed header.
+    #[error("truncated header ({len} bytes)")]
+    TruncatedHeader {
+        /// The file's length in bytes.
+        len: usize,
+    },
+    /// The payload ends inside a field (`what`: "payload" or "string").
+    #[error("truncated {what}")]
+    Truncated {
+        /// What was being read.
+        what: &'static str,
+    },
+    /// The file does not start with the prepared-scene magic.
+    #[error("not a prepared-scene file (bad magic)")]
+    BadMagic,
+    /// The file is of another format version than [`crate::FORMAT_VERSION`].
+    #[error("format version {found}, this build reads {}", crate::FORMAT_VERSION)]
+    Version {
+        /// The file's version.
+        found: u32,
+    },
+    /// The payload's length differs from the one the header records.
+    #[error("payload is {found} bytes, header says {expected}")]
+    Length {
+        /// The payload's actual length.
+        found: u64,
+        /// The length in the header.
+        expected: u64,
+    },
+    /// The CRC-32 over the header and the payload does not match (a damaged byte).
+    #[error("checksum mismatch (corrupted file)")]
+    Checksum,
+    /// The payload is intact but does not parse as a prepared scene (an index out of range,
+    /// invalid settings, trailing bytes ...); the text says what.
+    #[error("{0}")]
+    Malformed(String),
+    /// The file is intact but was made from other scene data, settings or vocabulary.
+    #[error("stale: made from other {field}")]
+    Mismatch {
+        /// The fingerprint that differs.
+        field: Fingerprint,
+    },
+    /// The file exists but could not be read.
+    #[error("cannot be read: {message}")]
+    Io {
+        /// The I/O error's kind.
+        kind: std::io::ErrorKind,
+        /// The I/O error's message.
+        message: String,
+    },
+}
+
+impl From<&std::io::Error> for PrepIssue {
+    fn from(e: &std::io::Error) -> Self {
+        PrepIssue::Io {
+            kind: e.kind(),
+            message: e.to_string(),
+        }
+    }
+}
+
+/// One of the three fingerprints a prepared scene is tied to ([`crate::Fingerprints`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Fingerprint {
+    /// The scene data ([`crate::scene_fingerprint`]).
+    Scene,
+    /// The perception settings ([`crate::PerceptionConfig::fingerprint`]).
+    Config,
+    /// The vocabulary ([`crate::vocab::Vocabulary::fingerprint`]).
+    Vocabulary,
+}
+
+impl std::fmt::Display for Fingerprint {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Fingerprint::Scene => "scene data",
+            Fingerprint::Config => "perception settings",
+            Fingerprint::Vocabulary => "vocabulary",
+        })
+    }
 }
 
 /// The result type of perception.

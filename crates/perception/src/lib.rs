@@ -18,14 +18,14 @@
 //!
 //! ```no_run
 //! use perception::{PerceptionConfig, PreparedScene, vocab::Vocabulary};
-//! use scene_core::{DataDir, ObjectType, SceneId, StateId};
+//! use scene_core::{DataDir, ObjectType, SceneId, Silent, StateId};
 //!
 //! let data = DataDir::discover(None)?;
 //! let scene = data.load_scene("FloorPlan1".parse::<SceneId>()?)?;
 //! let vocab = Vocabulary::load(&data)?;
 //! let cfg = PerceptionConfig::with_resolution(128);
 //! let (prepared, _) = PreparedScene::load_or_build(
-//!     std::path::Path::new("prepared"), &scene, &vocab, &cfg, None)?;
+//!     std::path::Path::new("prepared"), &scene, &vocab, &cfg, &Silent)?;
 //! let obs = prepared.observation(StateId(0));
 //! let mut features = vec![0.0; perception::feature_channels(vocab.len()) * perception::CELLS];
 //! obs.write_features(&mut features);
@@ -83,7 +83,7 @@ pub mod vocab;
 
 pub use camera::Camera;
 pub use config::{PerceptionConfig, VisibilityRule};
-pub use error::{Error, Result};
+pub use error::{Error, Fingerprint, PrepIssue, Result};
 pub use observation::{CELLS, CONTEXT_COLS, Detection, GRID, Observation, feature_channels};
 pub use prepared::{
     FORMAT_VERSION, Fingerprints, MAX_NODES, PreparedScene, Provenance, scene_fingerprint,
