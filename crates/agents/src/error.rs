@@ -40,10 +40,10 @@ pub enum Error {
     #[error("no GloVe vector for target type `{0}`")]
     UnknownTarget(scene_core::ObjectType),
     /// An unknown model kind name.
-    #[error("unknown model kind `{0}` (expected a3c, gcn, savn, mjolnir-o or mjolnir-r)")]
+    #[error("unknown model kind `{0}` (expected {expected})", expected = crate::ModelKind::expected())]
     UnknownKind(String),
     /// An unknown preset name.
-    #[error("unknown preset `{0}` (expected paper or compact)")]
+    #[error("unknown preset `{0}` (expected {expected})", expected = crate::Preset::expected())]
     UnknownPreset(String),
     /// A configuration is inconsistent (for example a node count that does not match the
     /// priors).

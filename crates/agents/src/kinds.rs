@@ -1,5 +1,12 @@
-//! Choosing a model by name at run time: [`ModelKind`], [`Preset`], [`AnyConfig`] and
-//! [`AnyModel`].
+//! Choosing a model by name at run time: the table of models ([`MODELS`]), [`ModelKind`],
+//! [`Preset`], [`AnyConfig`] and [`AnyModel`].
+//!
+//! Every model is registered once, in the [`register_models!`] list below: its variant, its
+//! name, its help, its configuration type and its model type. The kind enum, the table, the
+//! run-time configuration and model enums, their serde names and all their dispatch are
+//! generated from that list.
+
+mod register;
 
 use std::fmt;
 use std::str::FromStr;
@@ -15,50 +22,112 @@ use crate::models::{
 };
 use crate::priors::Priors;
 use crate::{Error, Result};
+use register::register_models;
 
-/// The five models of the paper's lineage.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum ModelKind {
-    /// Non-adaptive A3C (SAVN's `BaseModel`).
-    A3c,
-    /// GCN "scene priors" (SAVN's `gcn.py`).
-    Gcn,
-    /// Self-adaptive visual navigation.
-    Savn,
-    /// MJOLNIR-O (object context only).
-    MjolnirO,
-    /// MJOLNIR-R (visual branch + object graph).
-    MjolnirR,
+register_models! {
+    A3c {
+        name: "a3c",
+        help: "Non-adaptive A3C baseline (SAVN's BaseModel).",
+        config: A3cConfig,
+        model: A3c,
+    },
+    Gcn {
+        name: "gcn",
+        help: "GCN scene priors: A3C plus an object-graph embedding (SAVN's gcn.py).",
+        config: GcnConfig,
+        model: Gcn,
+    },
+    Savn {
+        name: "savn",
+        help: "Self-adaptive visual navigation: A3C adapted by a learned loss in each episode.",
+        config: SavnConfig,
+        model: Savn,
+    },
+    MjolnirO {
+        name: "mjolnir-o",
+        help: "MJOLNIR-O: object context through the object graph, no visual branch.",
+        config: MjolnirOConfig,
+        model: MjolnirO,
+    },
+    MjolnirR {
+        name: "mjolnir-r",
+        help: "MJOLNIR-R: A3C's visual branch plus the object graph embedding.",
+        config: MjolnirRConfig,
+        model: MjolnirR,
+    },
+}
+
+/// One row of [`MODELS`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ModelSpec {
+    /// The kind.
+    pub kind: ModelKind,
+    /// Its name in TOML, on command lines and in checkpoints.
+    pub name: &'static str,
+    /// One line of help (for `--model`).
+    pub help: &'static str,
+    /// Whether building it reads the priors (object graphs).
+    pub needs_priors: bool,
+}
+
+/// What the table needs of a model's configuration type; implemented beside each model.
+pub(crate) trait ModelConfig: Clone {
+    /// The model it builds.
+    type Model: ActorCritic;
+    /// Whether [`build_model`](Self::build_model) reads the priors.
+    const NEEDS_PRIORS: bool;
+    /// The configuration at a preset (seed 1, the reference's).
+    fn for_preset(preset: Preset) -> Self;
+    /// The seed of the weight initialisation.
+    fn init_seed(&self) -> u64;
+    /// The same configuration with another initialisation seed.
+    fn reseed(self, seed: u64) -> Self;
+    /// The inputs the model reads.
+    fn input_layout(&self) -> InputLayout;
+    /// The depth scale the encoder must use for this model.
+    fn depth_scale(&self) -> f32;
+    /// Builds the model.
+    fn build_model(&self, priors: &Priors, device: &Device) -> Result<Self::Model>;
+    /// Builds the model without priors (graph constants zero), for a checkpoint to overwrite.
+    fn build_shell(&self, device: &Device) -> Self::Model;
+    /// The configuration a model was built from.
+    fn config_of(model: &Self::Model) -> &Self;
+}
+
+/// `a, b or c`.
+fn or_list(names: &[&str]) -> String {
+    match names {
+        [] => String::new(),
+        [one] => (*one).to_owned(),
+        [rest @ .., last] => format!("{} or {last}", rest.join(", ")),
+    }
 }
 
 impl ModelKind {
-    /// Every kind, in the order of the paper's lineage.
-    pub const ALL: [ModelKind; 5] = [
-        ModelKind::A3c,
-        ModelKind::Gcn,
-        ModelKind::Savn,
-        ModelKind::MjolnirO,
-        ModelKind::MjolnirR,
-    ];
+    /// This kind's row of [`MODELS`].
+    pub fn spec(self) -> &'static ModelSpec {
+        &MODELS[self as usize]
+    }
 
-    /// The name used on command lines and in checkpoints.
+    /// The name used in TOML, on command lines and in checkpoints.
     pub const fn name(self) -> &'static str {
-        match self {
-            ModelKind::A3c => "a3c",
-            ModelKind::Gcn => "gcn",
-            ModelKind::Savn => "savn",
-            ModelKind::MjolnirO => "mjolnir-o",
-            ModelKind::MjolnirR => "mjolnir-r",
-        }
+        MODELS[self as usize].name
+    }
+
+    /// One line of help (for `--model`).
+    pub const fn help(self) -> &'static str {
+        MODELS[self as usize].help
     }
 
     /// Whether the model needs the priors (object graphs) to be built.
     pub const fn needs_priors(self) -> bool {
-        matches!(
-            self,
-            ModelKind::Gcn | ModelKind::MjolnirO | ModelKind::MjolnirR
-        )
+        MODELS[self as usize].needs_priors
+    }
+
+    /// The names the parser accepts, as the unknown-name error lists them
+    /// (`a3c, gcn, … or mjolnir-r`).
+    pub fn expected() -> String {
+        or_list(&Self::NAMES)
     }
 }
 
@@ -72,9 +141,10 @@ impl FromStr for ModelKind {
     type Err = Error;
 
     fn from_str(s: &str) -> Result<Self> {
-        ModelKind::ALL
-            .into_iter()
-            .find(|k| k.name() == s)
+        MODELS
+            .iter()
+            .find(|m| m.name == s)
+            .map(|m| m.kind)
             .ok_or_else(|| Error::UnknownKind(s.to_owned()))
     }
 }
@@ -100,6 +170,11 @@ impl Preset {
             Preset::Compact => "compact",
         }
     }
+
+    /// The names the parser accepts, as the unknown-name error lists them.
+    pub fn expected() -> String {
+        or_list(&Self::ALL.map(Preset::name))
+    }
 }
 
 impl fmt::Display for Preset {
@@ -119,227 +194,22 @@ impl FromStr for Preset {
     }
 }
 
-/// The configuration of any model (serialised with its kind in checkpoint sidecars).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", content = "config", rename_all = "kebab-case")]
-pub enum AnyConfig {
-    /// See [`A3cConfig`].
-    A3c(A3cConfig),
-    /// See [`GcnConfig`].
-    Gcn(GcnConfig),
-    /// See [`SavnConfig`].
-    Savn(SavnConfig),
-    /// See [`MjolnirOConfig`].
-    MjolnirO(MjolnirOConfig),
-    /// See [`MjolnirRConfig`].
-    MjolnirR(MjolnirRConfig),
-}
-
 impl AnyConfig {
-    /// The configuration of a kind at a preset (seed 1, the reference's).
-    pub fn preset(kind: ModelKind, preset: Preset) -> Self {
-        let paper = preset == Preset::Paper;
-        match kind {
-            ModelKind::A3c => AnyConfig::A3c(if paper {
-                A3cConfig::paper()
-            } else {
-                A3cConfig::compact()
-            }),
-            ModelKind::Gcn => AnyConfig::Gcn(if paper {
-                GcnConfig::paper()
-            } else {
-                GcnConfig::compact()
-            }),
-            ModelKind::Savn => AnyConfig::Savn(if paper {
-                SavnConfig::paper()
-            } else {
-                SavnConfig::compact()
-            }),
-            ModelKind::MjolnirO => AnyConfig::MjolnirO(if paper {
-                MjolnirOConfig::paper()
-            } else {
-                MjolnirOConfig::compact()
-            }),
-            ModelKind::MjolnirR => AnyConfig::MjolnirR(if paper {
-                MjolnirRConfig::paper()
-            } else {
-                MjolnirRConfig::compact()
-            }),
-        }
-    }
-
-    /// The model kind.
-    pub fn kind(&self) -> ModelKind {
-        match self {
-            AnyConfig::A3c(_) => ModelKind::A3c,
-            AnyConfig::Gcn(_) => ModelKind::Gcn,
-            AnyConfig::Savn(_) => ModelKind::Savn,
-            AnyConfig::MjolnirO(_) => ModelKind::MjolnirO,
-            AnyConfig::MjolnirR(_) => ModelKind::MjolnirR,
-        }
-    }
-
-    /// The seed of the weight initialisation.
-    pub fn seed(&self) -> u64 {
-        match self {
-            AnyConfig::A3c(c) => c.seed,
-            AnyConfig::Gcn(c) => c.seed,
-            AnyConfig::Savn(c) => c.base.seed,
-            AnyConfig::MjolnirO(c) => c.seed,
-            AnyConfig::MjolnirR(c) => c.seed,
-        }
-    }
-
-    /// The same configuration with another initialisation seed.
-    pub fn with_seed(self, seed: u64) -> Self {
-        match self {
-            AnyConfig::A3c(c) => AnyConfig::A3c(c.with_seed(seed)),
-            AnyConfig::Gcn(c) => AnyConfig::Gcn(c.with_seed(seed)),
-            AnyConfig::Savn(c) => {
-                let base = c.base.clone().with_seed(seed);
-                AnyConfig::Savn(c.with_base(base))
-            }
-            AnyConfig::MjolnirO(c) => AnyConfig::MjolnirO(c.with_seed(seed)),
-            AnyConfig::MjolnirR(c) => AnyConfig::MjolnirR(c.with_seed(seed)),
-        }
-    }
-
     /// The preset this configuration equals, seed aside (`None` for custom sizes).
     pub fn matching_preset(&self) -> Option<Preset> {
         Preset::ALL
             .into_iter()
             .find(|p| AnyConfig::preset(self.kind(), *p).with_seed(self.seed()) == *self)
     }
-
-    /// Builds the model. The priors are read only by the graph models
-    /// ([`ModelKind::needs_priors`]).
-    ///
-    /// # Errors
-    /// [`Error::Config`] when a graph model's node count does not match the priors.
-    pub fn init(&self, priors: &Priors, device: &Device) -> Result<AnyModel> {
-        Ok(match self {
-            AnyConfig::A3c(c) => AnyModel::A3c(c.init(device)),
-            AnyConfig::Gcn(c) => AnyModel::Gcn(c.init(priors, device)?),
-            AnyConfig::Savn(c) => AnyModel::Savn(c.init(device)),
-            AnyConfig::MjolnirO(c) => AnyModel::MjolnirO(c.init(priors, device)?),
-            AnyConfig::MjolnirR(c) => AnyModel::MjolnirR(c.init(priors, device)?),
-        })
-    }
-
-    /// Builds a model that needs no priors: A3C and SAVN as [`init`](Self::init); the graph
-    /// models with zero adjacency and node vectors, to be overwritten from a checkpoint.
-    pub fn init_without_priors(&self, device: &Device) -> AnyModel {
-        match self {
-            AnyConfig::A3c(c) => AnyModel::A3c(c.init(device)),
-            AnyConfig::Gcn(c) => AnyModel::Gcn(c.build(None, device)),
-            AnyConfig::Savn(c) => AnyModel::Savn(c.init(device)),
-            AnyConfig::MjolnirO(c) => AnyModel::MjolnirO(c.build(None, device)),
-            AnyConfig::MjolnirR(c) => AnyModel::MjolnirR(c.build(None, device)),
-        }
-    }
-
-    /// The inputs the model reads.
-    pub fn layout(&self) -> InputLayout {
-        match self {
-            AnyConfig::A3c(c) => c.visual.layout(),
-            AnyConfig::Gcn(c) => c.visual.layout(),
-            AnyConfig::Savn(c) => c.base.visual.layout(),
-            AnyConfig::MjolnirO(c) => c.layout(),
-            AnyConfig::MjolnirR(c) => c.layout(),
-        }
-    }
-
-    /// The depth scale the encoder must use for this model (the visual models' configured
-    /// value; the default for MJOLNIR-O, which reads no map).
-    pub fn depth_scale(&self) -> f32 {
-        match self {
-            AnyConfig::A3c(c) => c.visual.depth_scale,
-            AnyConfig::Gcn(c) => c.visual.depth_scale,
-            AnyConfig::Savn(c) => c.base.visual.depth_scale,
-            AnyConfig::MjolnirO(_) => crate::Encoder::DEFAULT_DEPTH_SCALE,
-            AnyConfig::MjolnirR(c) => c.visual.depth_scale,
-        }
-    }
-}
-
-/// Any of the five models, chosen at run time.
-#[derive(Module, Debug)]
-pub enum AnyModel {
-    /// See [`A3c`].
-    A3c(A3c),
-    /// See [`Gcn`].
-    Gcn(Gcn),
-    /// See [`Savn`].
-    Savn(Savn),
-    /// See [`MjolnirO`].
-    MjolnirO(MjolnirO),
-    /// See [`MjolnirR`].
-    MjolnirR(MjolnirR),
-}
-
-macro_rules! dispatch {
-    ($self:expr, $m:ident => $e:expr) => {
-        match $self {
-            AnyModel::A3c($m) => $e,
-            AnyModel::Gcn($m) => $e,
-            AnyModel::Savn($m) => $e,
-            AnyModel::MjolnirO($m) => $e,
-            AnyModel::MjolnirR($m) => $e,
-        }
-    };
 }
 
 impl AnyModel {
-    /// The model's kind.
-    pub fn kind(&self) -> ModelKind {
-        match self {
-            AnyModel::A3c(_) => ModelKind::A3c,
-            AnyModel::Gcn(_) => ModelKind::Gcn,
-            AnyModel::Savn(_) => ModelKind::Savn,
-            AnyModel::MjolnirO(_) => ModelKind::MjolnirO,
-            AnyModel::MjolnirR(_) => ModelKind::MjolnirR,
-        }
-    }
-
-    /// The configuration the model was built from.
-    pub fn config(&self) -> AnyConfig {
-        match self {
-            AnyModel::A3c(m) => AnyConfig::A3c(m.config().clone()),
-            AnyModel::Gcn(m) => AnyConfig::Gcn(m.config().clone()),
-            AnyModel::Savn(m) => AnyConfig::Savn(m.config().clone()),
-            AnyModel::MjolnirO(m) => AnyConfig::MjolnirO(m.config().clone()),
-            AnyModel::MjolnirR(m) => AnyConfig::MjolnirR(m.config().clone()),
-        }
-    }
-
     /// The SAVN model, if this is one (for its diagnostics).
     pub fn as_savn(&self) -> Option<&Savn> {
         match self {
             AnyModel::Savn(m) => Some(m),
             _ => None,
         }
-    }
-}
-
-impl ActorCritic for AnyModel {
-    fn forward(&self, inputs: &Inputs, state: RecurrentState) -> PolicyOutput {
-        dispatch!(self, m => m.forward(inputs, state))
-    }
-
-    fn info(&self) -> ModelInfo {
-        dispatch!(self, m => m.info())
-    }
-
-    fn unroll(&self, rollout: &Rollout, state: RecurrentState) -> Unrolled {
-        dispatch!(self, m => m.unroll(rollout, state))
-    }
-
-    fn adapt(&self, state: &mut RecurrentState) -> Adaptation {
-        dispatch!(self, m => m.adapt(state))
-    }
-
-    fn initial_state(&self, batch: usize) -> RecurrentState {
-        dispatch!(self, m => m.initial_state(batch))
     }
 }
 
@@ -365,6 +235,27 @@ mod tests {
     }
 
     #[test]
+    fn the_error_lists_read_the_table() {
+        assert_eq!(
+            ModelKind::expected(),
+            "a3c, gcn, savn, mjolnir-o or mjolnir-r"
+        );
+        assert_eq!(
+            Error::UnknownKind("x".into()).to_string(),
+            "unknown model kind `x` (expected a3c, gcn, savn, mjolnir-o or mjolnir-r)"
+        );
+        assert_eq!(
+            Error::UnknownPreset("big".into()).to_string(),
+            "unknown preset `big` (expected paper or compact)"
+        );
+        for (i, m) in MODELS.iter().enumerate() {
+            assert_eq!(m.kind as usize, i);
+            assert_eq!(m.kind.spec(), m);
+            assert_eq!(ModelKind::NAMES[i], m.name);
+        }
+    }
+
+    #[test]
     fn configs_round_trip_through_json_and_know_their_preset() {
         for k in ModelKind::ALL {
             for p in Preset::ALL {
@@ -379,5 +270,14 @@ mod tests {
         }
         let custom = AnyConfig::A3c(A3cConfig::compact().with_hidden(96));
         assert_eq!(custom.matching_preset(), None);
+    }
+
+    #[test]
+    fn serde_names_are_the_table_names() {
+        for k in ModelKind::ALL {
+            assert_eq!(serde_json::to_string(&k).unwrap(), format!("\"{k}\""));
+            let c = serde_json::to_value(AnyConfig::preset(k, Preset::Compact)).unwrap();
+            assert_eq!(c["kind"], k.name());
+        }
     }
 }

@@ -4,7 +4,8 @@
 //! - Models follow burn's convention, `XxxConfig` (`paper()` / `compact()` presets) →
 //!   `init(..)` → a [`Module`](burn::module::Module): [`A3c`], [`Gcn`], [`Savn`],
 //!   [`MjolnirO`], [`MjolnirR`]; [`AnyConfig`] / [`AnyModel`] choose one by [`ModelKind`]
-//!   name at run time.
+//!   name at run time. [`MODELS`] is the table of kinds (name, help), generated with those
+//!   enums from the one registration list in `kinds.rs`.
 //! - [`ActorCritic`] is what the trainer calls: a step over a batch of lockstep environments
 //!   ([`ActorCritic::forward`]), the batched re-forward of a rollout for the update
 //!   ([`ActorCritic::unroll`]), and SAVN's inner-loop hook ([`ActorCritic::adapt`]).
@@ -44,6 +45,7 @@ mod model;
 mod models;
 mod params;
 mod priors;
+mod recurrent;
 
 pub use blocks::{
     Flops, Heads, LstmCell, NUM_ACTIONS, ObjectGraph, ObjectGraphConfig, SceneGraph,
@@ -51,7 +53,7 @@ pub use blocks::{
 };
 pub use error::{Error, Result};
 pub use inputs::{DropoutLayout, Encoder, InputLayout, Inputs, OBJSTATE_COLS, Rollout, TargetCode};
-pub use kinds::{AnyConfig, AnyModel, ModelKind, Preset};
+pub use kinds::{AnyConfig, AnyModel, MODELS, ModelKind, ModelSpec, Preset};
 pub use loss::{A3cLoss, A3cLossConfig, LossTargets, sample_actions};
 pub use model::{ActorCritic, Adaptation, ModelInfo, PolicyOutput, RecurrentState, Unrolled};
 pub use models::{

@@ -4,12 +4,13 @@ use burn::prelude::*;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+use crate::Result;
 use crate::blocks::{Flops, Heads, LstmCell, VisualBranch, VisualConfig};
-use crate::inputs::{DropoutLayout, InputLayout, Inputs, Rollout};
-use crate::model::{
-    self, ActorCritic, InputTensors, ModelInfo, PolicyOutput, Recurrent, RecurrentState, Unrolled,
-};
-use crate::priors::GLOVE_DIM;
+use crate::inputs::{DropoutLayout, InputLayout};
+use crate::kinds::{ModelConfig, Preset};
+use crate::model::ModelInfo;
+use crate::priors::{GLOVE_DIM, Priors};
+use crate::recurrent::{self, Activations, InputTensors, LstmInput, RecurrentCore};
 
 /// Sizes of [`A3c`].
 #[derive(Config, Debug, PartialEq)]
@@ -117,15 +118,17 @@ impl VisualPre {
             mask2: x.mask2.clone(),
         }
     }
+}
 
-    pub(crate) fn narrow(&self, start: usize, len: usize) -> Self {
+impl Activations for VisualPre {
+    fn narrow(&self, start: usize, len: usize) -> Self {
         VisualPre {
             pre: self.pre.clone().narrow(0, start, len),
-            mask2: model::rows(&self.mask2, start, len),
+            mask2: recurrent::rows(&self.mask2, start, len),
         }
     }
 
-    pub(crate) fn constant(&self) -> Self {
+    fn constant(&self) -> Self {
         VisualPre {
             pre: self.pre.clone().without_autodiff(),
             mask2: self.mask2.clone().map(Tensor::without_autodiff),
@@ -140,78 +143,75 @@ impl A3c {
     }
 }
 
-impl Recurrent for A3c {
+impl RecurrentCore for A3c {
     type Pre = VisualPre;
+    const RECURRENT_BLOCK: Option<usize> = Some(0);
 
-    fn layout(&self) -> InputLayout {
-        self.config.visual.layout()
+    fn model_info(&self) -> ModelInfo {
+        ModelInfo {
+            layout: self.config.visual.layout(),
+            hidden: self.config.hidden,
+            flops: self.config.flops(),
+        }
     }
 
     fn precompute(&self, x: &InputTensors) -> VisualPre {
         VisualPre::new(&self.visual, x)
     }
 
-    fn narrow(pre: &VisualPre, start: usize, len: usize) -> VisualPre {
-        pre.narrow(start, len)
-    }
-
-    fn constant(pre: &VisualPre) -> VisualPre {
-        pre.constant()
-    }
-
-    fn step(
-        &self,
-        pre: VisualPre,
-        state: RecurrentState,
-        carrier: Option<Tensor<2>>,
-    ) -> (Tensor<2>, RecurrentState, Option<Tensor<2>>) {
-        let v = self.visual.step(pre.pre, state.probs, pre.mask2);
-        let xproj = self
-            .lstm
-            .project_recurrent(0, v.x.clone(), carrier.is_some());
-        let gates = self.lstm.gates_deferred(xproj, state.h, carrier);
-        let s = LstmCell::cell(gates, state.c);
-        let logits = self.heads.actor.forward(s.h.clone());
-        let probs = model::probs(&logits);
-        (
-            logits,
-            RecurrentState {
-                h: s.h,
-                c: s.c,
-                probs,
-                savn: state.savn,
-            },
-            Some(v.x),
-        )
+    fn encode(&self, pre: VisualPre, probs: Tensor<2>) -> LstmInput {
+        let v = self.visual.step(pre.pre, probs, pre.mask2);
+        LstmInput {
+            recurrent: Some(v.x),
+            projected: None,
+        }
     }
 
     fn lstm(&self) -> &LstmCell {
         &self.lstm
     }
 
-    fn recurrent_block(&self) -> Option<usize> {
-        Some(0)
-    }
-
-    fn critic(&self, h: Tensor<2>) -> Tensor<2> {
-        self.heads.critic.forward(h)
+    fn heads(&self) -> &Heads {
+        &self.heads
     }
 }
 
-impl ActorCritic for A3c {
-    fn forward(&self, inputs: &Inputs, state: RecurrentState) -> PolicyOutput {
-        model::forward_recurrent(self, inputs, state)
-    }
+impl ModelConfig for A3cConfig {
+    type Model = A3c;
+    const NEEDS_PRIORS: bool = false;
 
-    fn info(&self) -> ModelInfo {
-        ModelInfo {
-            layout: Recurrent::layout(self),
-            hidden: self.config.hidden,
-            flops: self.config.flops(),
+    fn for_preset(preset: Preset) -> Self {
+        match preset {
+            Preset::Paper => Self::paper(),
+            Preset::Compact => Self::compact(),
         }
     }
 
-    fn unroll(&self, rollout: &Rollout, state: RecurrentState) -> Unrolled {
-        model::unroll_recurrent(self, rollout, state)
+    fn init_seed(&self) -> u64 {
+        self.seed
+    }
+
+    fn reseed(self, seed: u64) -> Self {
+        self.with_seed(seed)
+    }
+
+    fn input_layout(&self) -> InputLayout {
+        self.visual.layout()
+    }
+
+    fn depth_scale(&self) -> f32 {
+        self.visual.depth_scale
+    }
+
+    fn build_model(&self, _priors: &Priors, device: &Device) -> Result<A3c> {
+        Ok(self.init(device))
+    }
+
+    fn build_shell(&self, device: &Device) -> A3c {
+        self.init(device)
+    }
+
+    fn config_of(model: &A3c) -> &Self {
+        model.config()
     }
 }

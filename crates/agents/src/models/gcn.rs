@@ -7,12 +7,12 @@ use rand_chacha::ChaCha8Rng;
 use crate::blocks::{
     Flops, Heads, LstmCell, SceneGraph, SceneGraphConfig, VisualBranch, VisualConfig,
 };
-use crate::inputs::{InputLayout, Inputs, Rollout};
-use crate::model::{
-    self, ActorCritic, InputTensors, ModelInfo, PolicyOutput, Recurrent, RecurrentState, Unrolled,
-};
+use crate::inputs::InputLayout;
+use crate::kinds::{ModelConfig, Preset};
+use crate::model::ModelInfo;
 use crate::models::a3c::VisualPre;
 use crate::priors::{Graph, Priors};
+use crate::recurrent::{Activations, InputTensors, LstmInput, RecurrentCore};
 use crate::{Error, Result};
 
 /// Sizes of [`Gcn`].
@@ -130,15 +130,15 @@ pub(crate) struct GraphPre {
     pub(crate) graph: Tensor<2>,
 }
 
-impl GraphPre {
-    pub(crate) fn narrow(&self, start: usize, len: usize) -> Self {
+impl Activations for GraphPre {
+    fn narrow(&self, start: usize, len: usize) -> Self {
         GraphPre {
             visual: self.visual.narrow(start, len),
             graph: self.graph.clone().narrow(0, start, len),
         }
     }
 
-    pub(crate) fn constant(&self) -> Self {
+    fn constant(&self) -> Self {
         GraphPre {
             visual: self.visual.constant(),
             graph: self.graph.clone().without_autodiff(),
@@ -146,38 +146,26 @@ impl GraphPre {
     }
 }
 
-/// The visual + graph recurrent step shared by GCN and MJOLNIR-R.
-pub(crate) fn graph_step(
-    visual: &VisualBranch,
-    lstm: &LstmCell,
-    heads: &Heads,
-    pre: GraphPre,
-    state: RecurrentState,
-    carrier: Option<Tensor<2>>,
-) -> (Tensor<2>, RecurrentState, Option<Tensor<2>>) {
-    let v = visual.step(pre.visual.pre, state.probs, pre.visual.mask2);
-    let xproj = lstm.project_recurrent(0, v.x.clone(), carrier.is_some()) + pre.graph;
-    let gates = lstm.gates_deferred(xproj, state.h, carrier);
-    let s = LstmCell::cell(gates, state.c);
-    let logits = heads.actor.forward(s.h.clone());
-    let probs = model::probs(&logits);
-    (
-        logits,
-        RecurrentState {
-            h: s.h,
-            c: s.c,
-            probs,
-            savn: state.savn,
-        },
-        Some(v.x),
-    )
+/// The LSTM input shared by GCN and MJOLNIR-R: the visual branch's step (the recurrent
+/// block 0) plus the graph embedding's projection.
+pub(crate) fn graph_input(visual: &VisualBranch, pre: GraphPre, probs: Tensor<2>) -> LstmInput {
+    let v = visual.step(pre.visual.pre, probs, pre.visual.mask2);
+    LstmInput {
+        recurrent: Some(v.x),
+        projected: Some(pre.graph),
+    }
 }
 
-impl Recurrent for Gcn {
+impl RecurrentCore for Gcn {
     type Pre = GraphPre;
+    const RECURRENT_BLOCK: Option<usize> = Some(0);
 
-    fn layout(&self) -> InputLayout {
-        self.config.visual.layout()
+    fn model_info(&self) -> ModelInfo {
+        ModelInfo {
+            layout: self.config.visual.layout(),
+            hidden: self.config.hidden,
+            flops: self.config.flops(),
+        }
     }
 
     fn precompute(&self, x: &InputTensors) -> GraphPre {
@@ -190,50 +178,55 @@ impl Recurrent for Gcn {
         }
     }
 
-    fn narrow(pre: &GraphPre, start: usize, len: usize) -> GraphPre {
-        pre.narrow(start, len)
-    }
-
-    fn constant(pre: &GraphPre) -> GraphPre {
-        pre.constant()
-    }
-
-    fn step(
-        &self,
-        pre: GraphPre,
-        state: RecurrentState,
-        carrier: Option<Tensor<2>>,
-    ) -> (Tensor<2>, RecurrentState, Option<Tensor<2>>) {
-        graph_step(&self.visual, &self.lstm, &self.heads, pre, state, carrier)
+    fn encode(&self, pre: GraphPre, probs: Tensor<2>) -> LstmInput {
+        graph_input(&self.visual, pre, probs)
     }
 
     fn lstm(&self) -> &LstmCell {
         &self.lstm
     }
 
-    fn recurrent_block(&self) -> Option<usize> {
-        Some(0)
-    }
-
-    fn critic(&self, h: Tensor<2>) -> Tensor<2> {
-        self.heads.critic.forward(h)
+    fn heads(&self) -> &Heads {
+        &self.heads
     }
 }
 
-impl ActorCritic for Gcn {
-    fn forward(&self, inputs: &Inputs, state: RecurrentState) -> PolicyOutput {
-        model::forward_recurrent(self, inputs, state)
-    }
+impl ModelConfig for GcnConfig {
+    type Model = Gcn;
+    const NEEDS_PRIORS: bool = true;
 
-    fn info(&self) -> ModelInfo {
-        ModelInfo {
-            layout: Recurrent::layout(self),
-            hidden: self.config.hidden,
-            flops: self.config.flops(),
+    fn for_preset(preset: Preset) -> Self {
+        match preset {
+            Preset::Paper => Self::paper(),
+            Preset::Compact => Self::compact(),
         }
     }
 
-    fn unroll(&self, rollout: &Rollout, state: RecurrentState) -> Unrolled {
-        model::unroll_recurrent(self, rollout, state)
+    fn init_seed(&self) -> u64 {
+        self.seed
+    }
+
+    fn reseed(self, seed: u64) -> Self {
+        self.with_seed(seed)
+    }
+
+    fn input_layout(&self) -> InputLayout {
+        self.visual.layout()
+    }
+
+    fn depth_scale(&self) -> f32 {
+        self.visual.depth_scale
+    }
+
+    fn build_model(&self, priors: &Priors, device: &Device) -> Result<Gcn> {
+        self.init(priors, device)
+    }
+
+    fn build_shell(&self, device: &Device) -> Gcn {
+        self.build(None, device)
+    }
+
+    fn config_of(model: &Gcn) -> &Self {
+        model.config()
     }
 }

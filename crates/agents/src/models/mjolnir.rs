@@ -10,13 +10,13 @@ use crate::blocks::{
     Flops, Heads, LstmCell, NUM_ACTIONS, ObjectGraph, ObjectGraphConfig, VisualBranch, VisualConfig,
 };
 use crate::init;
-use crate::inputs::{InputLayout, Inputs, OBJSTATE_COLS, Rollout};
-use crate::model::{
-    self, ActorCritic, InputTensors, ModelInfo, PolicyOutput, Recurrent, RecurrentState, Unrolled,
-};
+use crate::inputs::{InputLayout, OBJSTATE_COLS};
+use crate::kinds::{ModelConfig, Preset};
+use crate::model::ModelInfo;
 use crate::models::a3c::VisualPre;
-use crate::models::gcn::{GraphPre, graph_step};
+use crate::models::gcn::{GraphPre, graph_input};
 use crate::priors::{Graph, GraphKind, Priors};
+use crate::recurrent::{InputTensors, LstmInput, RecurrentCore};
 use crate::{Error, Result};
 
 fn mjolnir_graph(priors: &Priors, cfg: &ObjectGraphConfig) -> Result<Graph> {
@@ -143,12 +143,18 @@ impl MjolnirO {
     }
 }
 
-impl Recurrent for MjolnirO {
+impl RecurrentCore for MjolnirO {
     /// LSTM projection `[R, 4H]` of the node state and the graph embedding.
     type Pre = Tensor<2>;
+    // The recurrent input (the 10-d action embedding) is small; only `W_hh` is deferred.
+    const RECURRENT_BLOCK: Option<usize> = None;
 
-    fn layout(&self) -> InputLayout {
-        self.config.layout()
+    fn model_info(&self) -> ModelInfo {
+        ModelInfo {
+            layout: self.config.layout(),
+            hidden: self.config.hidden,
+            flops: self.config.flops(),
+        }
     }
 
     fn precompute(&self, x: &InputTensors) -> Tensor<2> {
@@ -158,68 +164,61 @@ impl Recurrent for MjolnirO {
         self.lstm.project(0, flat) + self.lstm.project(2, self.graph.forward(objstate))
     }
 
-    fn narrow(pre: &Tensor<2>, start: usize, len: usize) -> Tensor<2> {
-        pre.clone().narrow(0, start, len)
-    }
-
-    fn constant(pre: &Tensor<2>) -> Tensor<2> {
-        pre.clone().without_autodiff()
-    }
-
-    fn step(
-        &self,
-        pre: Tensor<2>,
-        state: RecurrentState,
-        carrier: Option<Tensor<2>>,
-    ) -> (Tensor<2>, RecurrentState, Option<Tensor<2>>) {
-        let a = relu(self.embed_action.forward(state.probs));
-        let gates = self
-            .lstm
-            .gates_deferred(pre + self.lstm.project(1, a), state.h, carrier);
-        let s = LstmCell::cell(gates, state.c);
-        let logits = self.heads.actor.forward(s.h.clone());
-        let probs = model::probs(&logits);
-        (
-            logits,
-            RecurrentState {
-                h: s.h,
-                c: s.c,
-                probs,
-                savn: state.savn,
-            },
-            None,
-        )
+    fn encode(&self, pre: Tensor<2>, probs: Tensor<2>) -> LstmInput {
+        let a = relu(self.embed_action.forward(probs));
+        LstmInput {
+            recurrent: None,
+            projected: Some(pre + self.lstm.project(1, a)),
+        }
     }
 
     fn lstm(&self) -> &LstmCell {
         &self.lstm
     }
 
-    fn recurrent_block(&self) -> Option<usize> {
-        // The recurrent input (the 10-d action embedding) is small; only `W_hh` is deferred.
-        None
-    }
-
-    fn critic(&self, h: Tensor<2>) -> Tensor<2> {
-        self.heads.critic.forward(h)
+    fn heads(&self) -> &Heads {
+        &self.heads
     }
 }
 
-impl ActorCritic for MjolnirO {
-    fn forward(&self, inputs: &Inputs, state: RecurrentState) -> PolicyOutput {
-        model::forward_recurrent(self, inputs, state)
-    }
+impl ModelConfig for MjolnirOConfig {
+    type Model = MjolnirO;
+    const NEEDS_PRIORS: bool = true;
 
-    fn info(&self) -> ModelInfo {
-        ModelInfo {
-            layout: self.config.layout(),
-            hidden: self.config.hidden,
-            flops: self.config.flops(),
+    fn for_preset(preset: Preset) -> Self {
+        match preset {
+            Preset::Paper => Self::paper(),
+            Preset::Compact => Self::compact(),
         }
     }
 
-    fn unroll(&self, rollout: &Rollout, state: RecurrentState) -> Unrolled {
-        model::unroll_recurrent(self, rollout, state)
+    fn init_seed(&self) -> u64 {
+        self.seed
+    }
+
+    fn reseed(self, seed: u64) -> Self {
+        self.with_seed(seed)
+    }
+
+    fn input_layout(&self) -> InputLayout {
+        self.layout()
+    }
+
+    /// The default: MJOLNIR-O reads no map.
+    fn depth_scale(&self) -> f32 {
+        crate::Encoder::DEFAULT_DEPTH_SCALE
+    }
+
+    fn build_model(&self, priors: &Priors, device: &Device) -> Result<MjolnirO> {
+        self.init(priors, device)
+    }
+
+    fn build_shell(&self, device: &Device) -> MjolnirO {
+        self.build(None, device)
+    }
+
+    fn config_of(model: &MjolnirO) -> &Self {
+        model.config()
     }
 }
 
@@ -316,11 +315,16 @@ impl MjolnirR {
     }
 }
 
-impl Recurrent for MjolnirR {
+impl RecurrentCore for MjolnirR {
     type Pre = GraphPre;
+    const RECURRENT_BLOCK: Option<usize> = Some(0);
 
-    fn layout(&self) -> InputLayout {
-        self.config.layout()
+    fn model_info(&self) -> ModelInfo {
+        ModelInfo {
+            layout: self.config.layout(),
+            hidden: self.config.hidden,
+            flops: self.config.flops(),
+        }
     }
 
     fn precompute(&self, x: &InputTensors) -> GraphPre {
@@ -331,50 +335,55 @@ impl Recurrent for MjolnirR {
         }
     }
 
-    fn narrow(pre: &GraphPre, start: usize, len: usize) -> GraphPre {
-        pre.narrow(start, len)
-    }
-
-    fn constant(pre: &GraphPre) -> GraphPre {
-        pre.constant()
-    }
-
-    fn step(
-        &self,
-        pre: GraphPre,
-        state: RecurrentState,
-        carrier: Option<Tensor<2>>,
-    ) -> (Tensor<2>, RecurrentState, Option<Tensor<2>>) {
-        graph_step(&self.visual, &self.lstm, &self.heads, pre, state, carrier)
+    fn encode(&self, pre: GraphPre, probs: Tensor<2>) -> LstmInput {
+        graph_input(&self.visual, pre, probs)
     }
 
     fn lstm(&self) -> &LstmCell {
         &self.lstm
     }
 
-    fn recurrent_block(&self) -> Option<usize> {
-        Some(0)
-    }
-
-    fn critic(&self, h: Tensor<2>) -> Tensor<2> {
-        self.heads.critic.forward(h)
+    fn heads(&self) -> &Heads {
+        &self.heads
     }
 }
 
-impl ActorCritic for MjolnirR {
-    fn forward(&self, inputs: &Inputs, state: RecurrentState) -> PolicyOutput {
-        model::forward_recurrent(self, inputs, state)
-    }
+impl ModelConfig for MjolnirRConfig {
+    type Model = MjolnirR;
+    const NEEDS_PRIORS: bool = true;
 
-    fn info(&self) -> ModelInfo {
-        ModelInfo {
-            layout: self.config.layout(),
-            hidden: self.config.hidden,
-            flops: self.config.flops(),
+    fn for_preset(preset: Preset) -> Self {
+        match preset {
+            Preset::Paper => Self::paper(),
+            Preset::Compact => Self::compact(),
         }
     }
 
-    fn unroll(&self, rollout: &Rollout, state: RecurrentState) -> Unrolled {
-        model::unroll_recurrent(self, rollout, state)
+    fn init_seed(&self) -> u64 {
+        self.seed
+    }
+
+    fn reseed(self, seed: u64) -> Self {
+        self.with_seed(seed)
+    }
+
+    fn input_layout(&self) -> InputLayout {
+        self.layout()
+    }
+
+    fn depth_scale(&self) -> f32 {
+        self.visual.depth_scale
+    }
+
+    fn build_model(&self, priors: &Priors, device: &Device) -> Result<MjolnirR> {
+        self.init(priors, device)
+    }
+
+    fn build_shell(&self, device: &Device) -> MjolnirR {
+        self.build(None, device)
+    }
+
+    fn config_of(model: &MjolnirR) -> &Self {
+        model.config()
     }
 }
