@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use agents::{ModelKind, Preset};
 use anyhow::Context as _;
-use reward_shaping::RewardConfig;
+use clap::builder::TypedValueParser as _;
 use scene_core::{DataDir, SceneId};
 use trainer::config::RunConfig;
 
@@ -17,15 +17,14 @@ pub(crate) struct Args {
     /// A TOML run configuration; the flags below override it.
     #[arg(long)]
     config: Option<PathBuf>,
-    /// The model: a3c, gcn, savn, mjolnir-o, mjolnir-r.
-    #[arg(long)]
+    /// The model.
+    #[arg(long, value_parser = model_values())]
     model: Option<ModelKind>,
-    /// The reward kind (binary, parent, depth, area, reference-code, geodesic, potential), with
-    /// its defaults; use a config file for other settings.
-    #[arg(long)]
+    /// The reward kind, with its defaults; use a config file for other settings.
+    #[arg(long, value_parser = reward_values())]
     reward: Option<String>,
-    /// compact (CPU sizes) or paper (the reference sizes).
-    #[arg(long)]
+    /// Model sizes: compact (CPU sizes) or paper (the reference sizes).
+    #[arg(long, value_parser = preset_values())]
     preset: Option<Preset>,
     /// Training episodes.
     #[arg(long)]
@@ -69,6 +68,31 @@ pub(crate) struct Args {
     print_config: bool,
 }
 
+/// The possible values of `--model`, with their help, from agents' table of models.
+fn model_values() -> impl clap::builder::TypedValueParser<Value = ModelKind> {
+    clap::builder::PossibleValuesParser::new(
+        agents::MODELS
+            .iter()
+            .map(|m| clap::builder::PossibleValue::new(m.name).help(m.help)),
+    )
+    .try_map(|s| s.parse::<ModelKind>())
+}
+
+/// The possible values of `--preset`.
+fn preset_values() -> impl clap::builder::TypedValueParser<Value = Preset> {
+    clap::builder::PossibleValuesParser::new(Preset::ALL.map(Preset::name))
+        .try_map(|s| s.parse::<Preset>())
+}
+
+/// The possible values of `--reward`, with their help, from reward-shaping's table of kinds.
+fn reward_values() -> clap::builder::PossibleValuesParser {
+    clap::builder::PossibleValuesParser::new(
+        reward_shaping::reward_kinds()
+            .iter()
+            .map(|k| clap::builder::PossibleValue::new(k.name).help(k.help)),
+    )
+}
+
 /// Builds the run configuration from a file and flags.
 pub(crate) fn config(args: &Args) -> anyhow::Result<RunConfig> {
     let mut cfg = match &args.config {
@@ -82,8 +106,9 @@ pub(crate) fn config(args: &Args) -> anyhow::Result<RunConfig> {
         cfg.model.preset = p;
     }
     if let Some(r) = &args.reward {
-        cfg.reward = serde_json::from_value::<RewardConfig>(serde_json::json!({ "kind": r }))
-            .with_context(|| format!("--reward {r}"))?;
+        cfg.reward = reward_shaping::reward_kind(r)
+            .with_context(|| format!("--reward {r}: not a reward kind"))?
+            .default_config();
     }
     if let Some(n) = args.episodes {
         cfg.train.episodes = n;

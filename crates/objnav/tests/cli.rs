@@ -241,3 +241,34 @@ fn baseline_policies_through_the_binary() {
     assert!(!o.status.success());
     assert!(stderr(&o).contains("oracle"), "{}", stderr(&o));
 }
+
+/// `--model` and `--reward` list what agents' and reward-shaping's tables hold, with help: a
+/// registered kind shows up on the command line without a line of the CLI changing.
+#[test]
+fn help_lists_every_registered_model_and_reward() {
+    let o = objnav(&["train", "--help"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8(o.stdout).unwrap();
+    for m in &agents::MODELS {
+        assert!(
+            text.contains(&format!("- {}:", m.name)),
+            "{} missing:\n{text}",
+            m.name
+        );
+    }
+    for r in reward_shaping::reward_kinds() {
+        assert!(
+            text.contains(&format!("- {}:", r.name)),
+            "{} missing:\n{text}",
+            r.name
+        );
+    }
+    let o = objnav(&["eval", "--help"]);
+    let text = String::from_utf8(o.stdout).unwrap();
+    for (name, _) in nav_env::policy::BASELINES {
+        assert!(
+            text.contains(&format!("- {name}:")),
+            "{name} missing:\n{text}"
+        );
+    }
+}
