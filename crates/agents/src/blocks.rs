@@ -60,7 +60,7 @@ impl std::ops::Add for Flops {
     }
 }
 
-/// Sizes of the visual branch of SAVN's `BaseModel` (protocol §4.1), whose input is the
+/// Sizes of the visual branch of SAVN's `BaseModel` (docs/PROTOCOL.md §4.1), whose input is the
 /// perception crate's 7×7 semantic map instead of ResNet-18 features.
 #[derive(Config, Debug, PartialEq)]
 pub struct VisualConfig {
@@ -198,7 +198,7 @@ impl VisualBranch {
     }
 }
 
-/// An `LSTMCell` written as matrix products (burn.md §3: faster than burn's `Lstm` for one
+/// An `LSTMCell` written as matrix products (docs/BURN.md §3: faster than burn's `Lstm` for one
 /// step at a time). The input-to-hidden matrix is split into blocks by input part (the first
 /// block carries `bias_ih`), so parts that do not depend on the recurrent state can be
 /// projected for all steps of a rollout at once. PyTorch's gate order (i, f, g, o).
@@ -321,7 +321,7 @@ impl Heads {
     }
 }
 
-/// Sizes of the "scene priors" graph network of SAVN's `models/gcn.py` (protocol §4.2).
+/// Sizes of the "scene priors" graph network of SAVN's `models/gcn.py` (docs/PROTOCOL.md §4.2).
 #[derive(Config, Debug, PartialEq)]
 pub struct SceneGraphConfig {
     /// Which object graph (default: SAVN's 83 nodes with the substitute adjacency).
@@ -446,7 +446,7 @@ impl SceneGraph {
     }
 }
 
-/// Sizes of MJOLNIR's object graph network (`models/mjolnir_o.py`, protocol §4.4).
+/// Sizes of MJOLNIR's object graph network (`models/mjolnir_o.py`, docs/PROTOCOL.md §4.4).
 #[derive(Config, Debug, PartialEq)]
 pub struct ObjectGraphConfig {
     /// Graph nodes (MJOLNIR's 101).

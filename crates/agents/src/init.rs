@@ -1,6 +1,6 @@
 //! The reference's weight initialisation, drawn on the host from a seeded generator.
 //!
-//! SAVN's `utils/net_util.py` (protocol §3):
+//! SAVN's `utils/net_util.py` (docs/PROTOCOL.md §3):
 //! - [`weights_init`]: every Conv/Linear that exists when `self.apply(weights_init)` runs gets
 //!   `U(±√(6 / (fan_in + fan_out)))` weights and zero biases (for a 1×1 conv the fans are the
 //!   channel counts);

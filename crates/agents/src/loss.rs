@@ -1,4 +1,4 @@
-//! The A3C loss of the reference (`runners/train_util.py::a3c_loss`, protocol §3) and action
+//! The A3C loss of the reference (`runners/train_util.py::a3c_loss`, docs/PROTOCOL.md §3) and action
 //! sampling.
 
 use burn::prelude::*;

@@ -201,7 +201,7 @@ pub trait ActorCritic: Module + Sized {
     /// Sizes and costs.
     fn info(&self) -> ModelInfo;
 
-    /// The batched re-forward of a rollout for the update (burn.md §3): mathematically the same
+    /// The batched re-forward of a rollout for the update (docs/BURN.md §3): mathematically the same
     /// as resetting and stepping [`forward`](ActorCritic::forward) `T` times from `state` (the
     /// state the acting pass started the rollout with), but in one autodiff graph.
     ///

@@ -15,7 +15,7 @@
 //!
 //! # The GCN's 83-node graph (a documented substitute)
 //! SAVN's 83×83 adjacency (`data/gcn/adjmat.dat` in SAVN's S3 archive) is not public
-//! (protocol §4.2). [`GraphKind::Savn83`] keeps SAVN's 83 nodes (the keys of the 83-node GloVe
+//! (docs/PROTOCOL.md §4.2). [`GraphKind::Savn83`] keeps SAVN's 83 nodes (the keys of the 83-node GloVe
 //! file, in ASCII order) and builds their adjacency from MJOLNIR's Visual-Genome graph: each
 //! node takes a *proxy* among the 101 MJOLNIR nodes (itself where the name exists there, the
 //! base object for the state variants in [`GCN_PROXIES`], none otherwise), and
@@ -394,7 +394,7 @@ mod tests {
     #[test]
     fn every_target_of_the_reference_tasks_has_a_vector() {
         let p = priors();
-        // MJOLNIR / RS (protocol §1.2) and the effective SAVN targets (SAVN's `Lamp` has no
+        // MJOLNIR / RS (docs/PROTOCOL.md §1.2) and the effective SAVN targets (SAVN's `Lamp` has no
         // AI2-THOR 5.0 type; 5.0 splits it into `DeskLamp` and `FloorLamp`).
         let names = [
             "Toaster",

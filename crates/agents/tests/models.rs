@@ -51,7 +51,7 @@ fn every_model_and_preset_gives_the_documented_shapes_at_batch_1_and_8() {
                 }
             }
             if preset == Preset::Paper {
-                // The reference's sizes (protocol §4): LSTM 512 over 3136 / 3648 / 1027 inputs.
+                // The reference's sizes (docs/PROTOCOL.md §4): LSTM 512 over 3136 / 3648 / 1027 inputs.
                 assert_eq!(info.hidden, 512);
                 let lstm_in: usize = parameters(&m)
                     .iter()
@@ -274,7 +274,7 @@ fn resetting_rows_zeroes_only_those_rows() {
     assert!(to_vec(s.probs)[6..12].iter().all(|x| *x == 0.0));
 }
 
-/// The pattern the trainer uses (burn.md §3d): each worker forks the shared model, acts with an
+/// The pattern the trainer uses (docs/BURN.md §3d): each worker forks the shared model, acts with an
 /// inference copy, re-forwards the rollout with autodiff, and steps the shared optimizer with
 /// gradients keyed by parameter id.
 #[test]

@@ -15,7 +15,7 @@ use crate::metrics::EpisodeResult;
 use crate::scenes::SceneSet;
 
 /// Step limits: training 30 (`--max-episode-length`), evaluation 100, 200 in living rooms
-/// (protocol §1.4). Every action counts, Done and failed moves included.
+/// (docs/PROTOCOL.md §1.4). Every action counts, Done and failed moves included.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct StepLimits {

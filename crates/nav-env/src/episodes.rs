@@ -1,4 +1,4 @@
-//! Episodes: the training sampler of the reference (protocol §1.5), fixed evaluation sets, and
+//! Episodes: the training sampler of the reference (docs/PROTOCOL.md §1.5), fixed evaluation sets, and
 //! the JSON episode file that `objnav eval` reads.
 //!
 //! # Episode file format
@@ -247,7 +247,7 @@ where
     }
 }
 
-/// The reference's training-episode sampler, one per worker (protocol §1.5).
+/// The reference's training-episode sampler, one per worker (docs/PROTOCOL.md §1.5).
 ///
 /// Room types are shuffled once (seeded) and then cycled; the scene is uniform over the room's
 /// scenes; the start is uniform over (point, rotation) at the first horizon (0° by default);

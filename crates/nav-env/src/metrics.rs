@@ -1,4 +1,4 @@
-//! Evaluation metrics exactly as the reference computes them (protocol §5): success rate, SPL
+//! Evaluation metrics exactly as the reference computes them (docs/PROTOCOL.md §5): success rate, SPL
 //! with path lengths in actions (and optionally metres), the `L ≥ 1` / `L ≥ 5` buckets, per
 //! room type, and mean and standard deviation over runs.
 

@@ -14,7 +14,7 @@
 
 use std::io::Write as _;
 
-/// mimalloc halves burn's update time against glibc's allocator (burn.md §3c).
+/// mimalloc halves burn's update time against glibc's allocator (docs/BURN.md §3c).
 #[global_allocator]
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 use std::path::PathBuf;

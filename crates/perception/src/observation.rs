@@ -23,7 +23,7 @@
 //! It stands in for the ResNet-18 7×7 layer-4 features of the reference code; nothing in it is
 //! learned.
 //!
-//! # Object context (MJOLNIR, protocol §4.4)
+//! # Object context (MJOLNIR, docs/PROTOCOL.md §4.4)
 //!
 //! `[N][4]`, node-major ([`CONTEXT_COLS`] columns per node), from this state's detections of
 //! every instance of the node's types in frame (at any distance, as `objects_bb`):

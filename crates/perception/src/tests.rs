@@ -271,7 +271,7 @@ proptest! {
                 prop_assert!(((depth / f64::from(total)) as f32 - o.view().cell_depth[r * GRID + c]).abs() < 1e-3);
             }
         }
-        // MJOLNIR's context of node 0 from the Box detections (protocol §4.4).
+        // MJOLNIR's context of node 0 from the Box detections (docs/PROTOCOL.md §4.4).
         let dets: Vec<&Detection> = o.detections.iter().filter(|d| d.object_type == ObjectType::Box).collect();
         let ctx = &o.context[..CONTEXT_COLS];
         if dets.is_empty() {

@@ -26,7 +26,7 @@ pub struct ParentConfig {
     pub k: f32,
     /// Pay only parents whose mean box depth is at most this many metres: the paper describes
     /// MJOLNIR's reward with a 1 m threshold. Off by default because MJOLNIR's code has none
-    /// (visibility, about 1.5 m, is its only gate; protocol §2.2).
+    /// (visibility, about 1.5 m, is its only gate; docs/PROTOCOL.md §2.2).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_distance: Option<f32>,
     /// Which sightings count (`visible`: MJOLNIR rewards visible parents).

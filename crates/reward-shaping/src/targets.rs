@@ -1,4 +1,4 @@
-//! Target object types per room type (protocol §1.2).
+//! Target object types per room type (docs/PROTOCOL.md §1.2).
 
 use std::fmt;
 use std::str::FromStr;
@@ -22,7 +22,7 @@ use crate::{Error, Result};
 #[serde(rename_all = "kebab-case")]
 pub enum TargetSet {
     /// The targets of the paper's code (MJOLNIR / RS `datasets/constants.py` at the paper's
-    /// commits), in that file's order: 22 types (protocol §1.2 counts 23, but the four lists
+    /// commits), in that file's order: 22 types (docs/PROTOCOL.md §1.2 counts 23, but the four lists
     /// hold 6 + 6 + 5 + 5).
     #[default]
     Paper,
@@ -121,7 +121,7 @@ mod tests {
 
     #[test]
     fn paper_targets_are_the_22_of_the_code() {
-        // Protocol §1.2 says 23, but the lists of MJOLNIR's and RS's constants.py hold
+        // docs/PROTOCOL.md §1.2 says 23, but the lists of MJOLNIR's and RS's constants.py hold
         // 6 + 6 + 5 + 5 = 22 names.
         assert_eq!(TargetSet::Paper.len(), 22);
         let counts: Vec<usize> = RoomType::ALL

@@ -2,7 +2,7 @@
 //!
 //! States are numbered `(point × 8 + rotation) × H + horizon_index`, `H` the number of
 //! horizons. Shortest paths are unweighted (every action costs 1, rotations and look actions
-//! included), as SPL in the reference code counts them (protocol §5).
+//! included), as SPL in the reference code counts them (docs/PROTOCOL.md §5).
 
 use std::collections::{BinaryHeap, VecDeque};
 

@@ -250,7 +250,7 @@ impl FromStr for SplitPart {
 #[serde(rename_all = "snake_case")]
 pub enum Split {
     /// 1–20 train, 21–30 test, no validation: the split the paper's code (MJOLNIR, RS)
-    /// evaluates on (protocol §1.1).
+    /// evaluates on (docs/PROTOCOL.md §1.1).
     #[default]
     Paper,
     /// SAVN's: 1–20 train, odd 21–29 validation, even 22–30 test.

@@ -117,7 +117,7 @@ impl SceneSection {
     }
 }
 
-/// The A3C algorithm, defaults as the reference (protocol §3).
+/// The A3C algorithm, defaults as the reference (docs/PROTOCOL.md §3).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct A3cSection {

@@ -1,4 +1,4 @@
-//! The non-adaptive A3C baseline, SAVN's `models/basemodel.py` (protocol §4.1).
+//! The non-adaptive A3C baseline, SAVN's `models/basemodel.py` (docs/PROTOCOL.md §4.1).
 
 use burn::prelude::*;
 use rand::SeedableRng;

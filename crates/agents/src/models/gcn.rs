@@ -1,4 +1,4 @@
-//! The GCN / "scene priors" baseline as implemented in SAVN's `models/gcn.py` (protocol §4.2).
+//! The GCN / "scene priors" baseline as implemented in SAVN's `models/gcn.py` (docs/PROTOCOL.md §4.2).
 
 use burn::prelude::*;
 use rand::SeedableRng;

@@ -1,4 +1,4 @@
-//! MJOLNIR-O and MJOLNIR-R (`models/mjolnir_o.py`, `models/mjolnir_r.py`; protocol §4.4–4.5).
+//! MJOLNIR-O and MJOLNIR-R (`models/mjolnir_o.py`, `models/mjolnir_r.py`; docs/PROTOCOL.md §4.4–4.5).
 
 use burn::nn::Linear;
 use burn::prelude::*;

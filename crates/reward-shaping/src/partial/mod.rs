@@ -39,7 +39,7 @@ pub(crate) use spec::{PartialSpec, weight_table};
 pub enum Payout {
     /// Pay the full value `k'(d)` each time the object's distance (depth) or box area reaches
     /// a new best for the episode; the first sighting is a new best. The reference code's
-    /// rule (protocol §2.3). For the distance-free `parent` reward this is paying once.
+    /// rule (docs/PROTOCOL.md §2.3). For the distance-free `parent` reward this is paying once.
     #[default]
     NewBest,
     /// Pay only the improvement of the value over the best value already paid for the object,

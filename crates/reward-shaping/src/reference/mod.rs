@@ -1,4 +1,4 @@
-//! `reference-code`: the rewards exactly as the reference code pays them (protocol §2.2–2.3),
+//! `reference-code`: the rewards exactly as the reference code pays them (docs/PROTOCOL.md §2.2–2.3),
 //! quirks included, for those who must match its numbers.
 //!
 //! Followed code: RS (`sriranganm/objectgoalnav`) at `adab036` (2022-07-25, the last

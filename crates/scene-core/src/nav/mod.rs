@@ -1,5 +1,5 @@
 //! Agent states, actions and the transition rule of the offline grid controller
-//! (protocol §1.3).
+//! (docs/PROTOCOL.md §1.3).
 //!
 //! Coordinates follow Unity: y up, x and z span the floor. Rotation 0° faces +z, 90° faces +x
 //! (clockwise seen from above). Horizon is the camera pitch in degrees, positive looking down.
@@ -238,7 +238,7 @@ pub struct Transition {
     pub success: bool,
 }
 
-/// Applies `action` to `state` on `grid` (protocol §1.3).
+/// Applies `action` to `state` on `grid` (docs/PROTOCOL.md §1.3).
 ///
 /// Rotations always succeed; LookUp at the first horizon and LookDown at the last fail;
 /// MoveAhead fails into an unreachable cell or where the diagonal rule forbids it. A failed

@@ -1,4 +1,4 @@
-//! Asynchronous advantage actor-critic (A3C) training, as the reference runs it (protocol §3),
+//! Asynchronous advantage actor-critic (A3C) training, as the reference runs it (docs/PROTOCOL.md §3),
 //! with lockstep environments per worker as an option.
 //!
 //! N worker threads each hold their own environments and a local copy of the model, forked from

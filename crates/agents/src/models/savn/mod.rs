@@ -1,5 +1,5 @@
 //! SAVN, self-adaptive visual navigation (Wortsman et al. 2019; SAVN's `models/savn.py`,
-//! `models/tcn.py`, `runners/savn_train.py`; protocol §4.3).
+//! `models/tcn.py`, `runners/savn_train.py`; docs/PROTOCOL.md §4.3).
 //!
 //! # The policy and the learned interaction loss
 //! The policy is A3C's ([`A3c`], the same layers and initialisation). Each step records
