@@ -11,7 +11,8 @@ use scene_core::{DataDir, Scene, SceneId};
 /// When the data directory or the scene cannot be loaded: a benchmark without its input is
 /// meaningless.
 pub fn real_scene(name: &str) -> Scene {
-    let data = DataDir::discover(None).expect("iTHOR data (see the README) for benchmarks");
+    let data = DataDir::new(ithor_data::shipped().expect("the shipped iTHOR data"))
+        .expect("a data folder");
     let id: SceneId = name.parse().expect("an iTHOR scene name");
     data.load_scene(id).expect("the scene loads")
 }
@@ -21,5 +22,5 @@ pub fn real_scene(name: &str) -> Scene {
 /// # Panics
 /// When no data directory is found.
 pub fn data_dir() -> DataDir {
-    DataDir::discover(None).expect("iTHOR data (see the README) for benchmarks")
+    DataDir::new(ithor_data::shipped().expect("the shipped iTHOR data")).expect("a data folder")
 }

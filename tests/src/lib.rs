@@ -1,8 +1,7 @@
 //! Fixtures for objnav's integration tests.
 //!
-//! The tests read the real iTHOR data from `../shared/data` (found by
-//! [`scene_core::DataDir::discover`]) and build tiny scenes in code where a hand-checked answer
-//! is needed.
+//! The tests read the real iTHOR data shipped in the repository (crate `ithor-data`) and build
+//! tiny scenes in code where a hand-checked answer is needed.
 
 use std::sync::OnceLock;
 
@@ -14,7 +13,9 @@ use scene_core::{DataDir, Scene, SceneId};
 /// When the data is not found: the integration tests are meaningless without it.
 pub fn data() -> &'static DataDir {
     static DATA: OnceLock<DataDir> = OnceLock::new();
-    DATA.get_or_init(|| DataDir::discover(None).expect("iTHOR data at ../shared/data"))
+    DATA.get_or_init(|| {
+        DataDir::new(ithor_data::shipped().expect("the shipped iTHOR data")).expect("a data folder")
+    })
 }
 
 /// All 120 real scenes, loaded once per test binary.

@@ -510,7 +510,10 @@ mod tests {
 
     #[test]
     fn the_encoder_transposes_the_map_and_appends_the_cosine_column() {
-        let priors = Arc::new(Priors::discover().unwrap());
+        let priors = Arc::new(
+            Priors::load(&scene_core::DataDir::new(ithor_data::shipped().unwrap()).unwrap())
+                .unwrap(),
+        );
         let enc = Encoder::new(priors.clone());
         let n = enc.nodes();
         let mut semantic = vec![0u8; (n + 1) * CELLS];

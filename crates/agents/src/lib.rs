@@ -22,13 +22,14 @@
 //! use burn::prelude::*;
 //!
 //! let device = Device::flex();
-//! let priors = Priors::discover()?;
+//! // The shipped data (crate `ithor-data`), or any folder with `priors/`.
+//! let priors = Priors::load(&scene_core::DataDir::new(ithor_data::shipped()?)?)?;
 //! let model = AnyConfig::preset("mjolnir-o".parse::<ModelKind>()?, Preset::Compact)
 //!     .init(&priors, &device)?;
 //! let inputs = Inputs::zeros(model.info().layout, 8);
 //! let out = model.forward(&inputs, model.initial_state(8));
 //! assert_eq!(out.logits.dims(), [8, 6]);
-//! # Ok::<(), agents::Error>(())
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
 /// The burn version the models are built on (0.22.1), for crates that do not depend on it.

@@ -196,15 +196,6 @@ impl Priors {
         Self::from_dir(&data.priors())
     }
 
-    /// Reads the priors from `DataDir::discover(None)` (the `OBJNAV_DATA` variable or the
-    /// default locations of scene-core).
-    ///
-    /// # Errors
-    /// When no data directory is found, or as [`Priors::from_dir`].
-    pub fn discover() -> Result<Self> {
-        Self::load(&DataDir::discover(None)?)
-    }
-
     /// Reads the priors from a `priors/` folder.
     ///
     /// # Errors
@@ -339,7 +330,7 @@ mod tests {
     use super::*;
 
     fn priors() -> Priors {
-        Priors::discover().expect("the priors of the shared data directory")
+        Priors::load(&DataDir::new(ithor_data::shipped().unwrap()).unwrap()).unwrap()
     }
 
     #[test]

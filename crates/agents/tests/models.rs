@@ -18,7 +18,9 @@ use rand_chacha::ChaCha8Rng;
 
 fn priors() -> &'static Priors {
     static P: OnceLock<Priors> = OnceLock::new();
-    P.get_or_init(|| Priors::discover().expect("the shared priors"))
+    P.get_or_init(|| {
+        Priors::load(&scene_core::DataDir::new(ithor_data::shipped().unwrap()).unwrap()).unwrap()
+    })
 }
 
 fn model(kind: ModelKind, preset: Preset, device: &Device) -> AnyModel {

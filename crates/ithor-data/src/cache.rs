@@ -30,6 +30,15 @@ pub(crate) fn cache_dir_from(var: impl Fn(&str) -> Option<OsString>) -> PathBuf 
         .unwrap_or_else(|| std::env::temp_dir().join("objnav"))
 }
 
+/// The shipped data, materialized into [`default_cache_dir`] (see [`materialize`]): the data
+/// root objnav uses when no other data folder is named.
+///
+/// # Errors
+/// As [`materialize`].
+pub fn shipped() -> Result<PathBuf> {
+    materialize(&default_cache_dir())
+}
+
 /// Writes every packed file into `cache_dir/<archive id>/` unless a valid copy is already
 /// there, and returns that folder: a data root laid out as scene-core's `DataDir` expects
 /// (`ithor/objects/FloorPlan{N}.json`, `ithor/layouts/FloorPlan{N}-layout.npy`,

@@ -17,7 +17,8 @@
 //!
 //! - [`materialize`] writes the files once into a cache folder (atomically) and returns a data
 //!   root that scene-core's `DataDir::new` accepts; later calls check and reuse it;
-//! - [`default_cache_dir`] picks that cache folder from the environment;
+//! - [`default_cache_dir`] picks that cache folder from the environment, and [`shipped`]
+//!   materializes there;
 //! - [`files`], [`read`] and [`read_all`] list the files and decompress them in memory;
 //! - [`verify`] checks a materialized folder.
 //!
@@ -56,5 +57,5 @@ mod error;
 mod tests;
 
 pub use archive::{Entry, archive, archive_id, files, read, read_all};
-pub use cache::{CACHE_DIR_ENV, default_cache_dir, materialize, verify};
+pub use cache::{CACHE_DIR_ENV, default_cache_dir, materialize, shipped, verify};
 pub use error::{Error, Result};

@@ -1,5 +1,5 @@
 //! The random policy over a real scene, scored by the evaluation protocol:
-//! `OBJNAV_DATA_DIR=DIR cargo run --release -p nav-env --example random_policy`.
+//! `cargo run --release -p nav-env --example random_policy` (on the shipped data).
 
 use nav_env::{PlayOptions, RandomPolicy, SceneSet, build_reward, episodes, metrics, play};
 use perception::PerceptionConfig;
@@ -7,7 +7,7 @@ use reward_shaping::{PriorConfig, RewardConfig, TargetSet};
 use scene_core::{DataDir, Silent, Split, SplitPart};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let data = DataDir::new(std::env::var("OBJNAV_DATA_DIR").unwrap_or_default())?;
+    let data = DataDir::new(ithor_data::shipped()?)?;
     let prepared = std::env::temp_dir().join("objnav-example-prepared");
     let perception = PerceptionConfig::with_resolution(64);
     let set = SceneSet::load(

@@ -24,7 +24,7 @@
 //! use reward_shaping::{PriorConfig, RewardConfig};
 //! use scene_core::{DataDir, Silent, Split, SplitPart};
 //!
-//! let data = DataDir::new(std::env::var("OBJNAV_DATA_DIR").unwrap_or_default())?;
+//! let data = DataDir::new(ithor_data::shipped()?)?;
 //! let scenes = ["FloorPlan1".parse()?];
 //! let cfg = PerceptionConfig::with_resolution(64);
 //! let set = SceneSet::load(&data, &scenes, "prepared".as_ref(), &cfg, &Silent)?;

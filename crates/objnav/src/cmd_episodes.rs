@@ -7,10 +7,11 @@ use std::path::PathBuf;
 use anyhow::Context as _;
 use nav_env::episodes::generate;
 use reward_shaping::TargetSet;
-use scene_core::{DataDir, SceneId, Split, SplitPart};
+use scene_core::{SceneId, Split, SplitPart};
 use trainer::config::RunConfig;
 use trainer::setup::load_scenes;
 
+use crate::data::Data;
 use crate::progress::Reporter;
 
 /// Arguments of `objnav episodes`.
@@ -49,7 +50,8 @@ pub(crate) struct Args {
 }
 
 /// Runs `objnav episodes`.
-pub(crate) fn run(args: Args, data: &DataDir) -> anyhow::Result<()> {
+pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
+    let data = data.get()?;
     anyhow::ensure!(args.per_room > 0, "--per-room must be at least 1");
     let targets: TargetSet = serde_json::from_value(serde_json::json!(args.targets))
         .with_context(|| format!("--targets {} (expected paper or savn)", args.targets))?;

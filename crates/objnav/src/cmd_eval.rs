@@ -6,10 +6,11 @@ use std::path::PathBuf;
 
 use anyhow::Context as _;
 use nav_env::metrics::{PathMetric, Rates, RunStats, Summary};
-use scene_core::{DataDir, RoomType, SceneId};
+use scene_core::{RoomType, SceneId};
 use trainer::config::RunConfig;
 use trainer::eval::{Baseline, EvalOverrides, evaluate_baseline, evaluate_run};
 
+use crate::data::Data;
 use crate::progress::Reporter;
 
 /// What `--policy` accepts: a trained run's model, or a baseline.
@@ -93,7 +94,8 @@ pub(crate) struct Args {
 }
 
 /// Runs `objnav eval`.
-pub(crate) fn run(args: Args, data: &DataDir) -> anyhow::Result<()> {
+pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
+    let data = data.get()?;
     let policy: PolicyArg = args.policy.parse().map_err(anyhow::Error::msg)?;
     let overrides = EvalOverrides {
         greedy: args.greedy.then_some(true),

@@ -8,8 +8,9 @@ use std::path::PathBuf;
 use anyhow::Context;
 use perception::vocab::Vocabulary;
 use perception::{PerceptionConfig, PreparedScene, Provenance};
-use scene_core::{DataDir, Progress as _, SceneId};
+use scene_core::{Progress as _, SceneId};
 
+use crate::data::Data;
 use crate::progress::Reporter;
 
 /// Arguments of `objnav prepare`.
@@ -33,7 +34,8 @@ pub(crate) struct Args {
 }
 
 /// Runs `objnav prepare`.
-pub(crate) fn run(args: Args, data: &DataDir) -> anyhow::Result<()> {
+pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
+    let data = data.get()?;
     let ids: Vec<SceneId> = if args.scenes.is_empty() {
         SceneId::all().collect()
     } else {

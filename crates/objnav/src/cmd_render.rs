@@ -7,7 +7,9 @@ use std::path::PathBuf;
 use anyhow::Context;
 use perception::vocab::Vocabulary;
 use perception::{ObservationBuf, PerceptionConfig, Scratch, Sensor, png};
-use scene_core::{DataDir, Pose, SceneId};
+use scene_core::{Pose, SceneId};
+
+use crate::data::Data;
 
 /// Arguments of `objnav render`.
 #[derive(Debug, clap::Args)]
@@ -57,7 +59,8 @@ fn parse_pose(s: &str) -> Result<[f32; 4], String> {
 }
 
 /// Runs `objnav render`.
-pub(crate) fn run(args: Args, data: &DataDir) -> anyhow::Result<()> {
+pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
+    let data = data.get()?;
     let id: SceneId = args
         .scene
         .parse()

@@ -6,9 +6,10 @@ use std::path::PathBuf;
 use agents::{ModelKind, Preset};
 use anyhow::Context as _;
 use clap::builder::TypedValueParser as _;
-use scene_core::{DataDir, SceneId};
+use scene_core::SceneId;
 use trainer::config::RunConfig;
 
+use crate::data::Data;
 use crate::progress::Reporter;
 
 /// Arguments of `objnav train`.
@@ -145,7 +146,7 @@ pub(crate) fn config(args: &Args) -> anyhow::Result<RunConfig> {
 }
 
 /// Runs `objnav train`.
-pub(crate) fn run(args: Args, data: &DataDir) -> anyhow::Result<()> {
+pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
     if args.print_config {
         write!(std::io::stdout().lock(), "{}", config(&args)?.to_toml())?;
         return Ok(());
@@ -173,12 +174,12 @@ pub(crate) fn run(args: Args, data: &DataDir) -> anyhow::Result<()> {
             progress: args.quiet.then_some(false),
         };
         let progress = Reporter::new(args.quiet || !saved_progress(&out_dir));
-        trainer::train::resume_with(data, &out_dir, &overrides, &progress)
+        trainer::train::resume_with(data.get()?, &out_dir, &overrides, &progress)
             .with_context(|| format!("resuming {}", out_dir.display()))?
     } else {
         let cfg = config(&args)?;
         let progress = Reporter::new(!cfg.train.progress);
-        trainer::train::train(&cfg, data, &out_dir, &progress)
+        trainer::train::train(&cfg, data.get()?, &out_dir, &progress)
             .with_context(|| format!("training into {}", out_dir.display()))?
     };
     let mut out = std::io::stdout().lock();

@@ -9,8 +9,8 @@
 //! objnav eval runs/x                               SR, SPL, L>=5 on the test episodes
 //! ```
 //!
-//! Every command finds the iTHOR data through `--data-dir`, then `OBJNAV_DATA_DIR`, then a
-//! `shared/data` folder beside the working directory or one of its ancestors.
+//! Every command reads the iTHOR data shipped with objnav, or the folder `--data-dir` or
+//! `OBJNAV_DATA_DIR` names (`data.rs`).
 
 use std::io::Write as _;
 
@@ -21,13 +21,16 @@ use std::path::PathBuf;
 
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
-use scene_core::{AgentState, DataDir, NavConfig, Rotation, SceneId, Split};
+use scene_core::{AgentState, NavConfig, Rotation, SceneId, Split};
+
+use crate::data::Data;
 
 mod cmd_episodes;
 mod cmd_eval;
 mod cmd_prepare;
 mod cmd_render;
 mod cmd_train;
+mod data;
 mod map;
 mod progress;
 
@@ -38,9 +41,9 @@ mod progress;
     about = "Reward shaping for object-goal navigation, in Rust"
 )]
 struct Cli {
-    /// Data directory holding ithor/ and priors/ (default: $OBJNAV_DATA_DIR, then
-    /// ../shared/data).
-    #[arg(long, global = true, env = "OBJNAV_DATA_DIR")]
+    /// A data folder of your own, laid out as the shipped data (ithor/objects, ithor/layouts,
+    /// priors/); default: the iTHOR data shipped with objnav.
+    #[arg(long, global = true, env = data::DATA_DIR_ENV)]
     data_dir: Option<PathBuf>,
     #[command(subcommand)]
     command: Command,
@@ -123,7 +126,7 @@ fn parse_pose(s: &str) -> Result<AgentState, String> {
 
 fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
-    let data = DataDir::discover(cli.data_dir.as_deref())?;
+    let data = Data::new(cli.data_dir);
     match cli.command {
         Command::Scenes { split, json } => scenes(&data, split, json),
         Command::Render(args) => cmd_render::run(args, &data),
@@ -135,6 +138,7 @@ fn main() -> anyhow::Result<()> {
             command: SceneCommand::Show { scene, png, pose },
         } => {
             let s = data
+                .get()?
                 .load_scene(scene)
                 .with_context(|| format!("cannot load {scene}"))?;
             let cfg = NavConfig::default();
@@ -154,7 +158,8 @@ fn main() -> anyhow::Result<()> {
     }
 }
 
-fn scenes(data: &DataDir, split: Split, json: bool) -> anyhow::Result<()> {
+fn scenes(data: &Data, split: Split, json: bool) -> anyhow::Result<()> {
+    let data = data.get()?;
     let cfg = NavConfig::default();
     let summaries = SceneId::all()
         .map(|id| {

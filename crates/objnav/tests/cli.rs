@@ -48,8 +48,12 @@ fn scene_show_writes_a_png() {
 
 #[test]
 fn bad_input_gives_a_clear_error_and_no_panic() {
-    let cases: [(&[&str], &str); 5] = [
+    let cases: [(&[&str], &str); 6] = [
         (&["--data-dir", "/nonexistent", "scenes"], "OBJNAV_DATA_DIR"),
+        (
+            &["--data-dir", "/nonexistent", "scenes"],
+            "no iTHOR data here",
+        ),
         (
             &["scene", "show", "FloorPlan99", "--png", "/tmp/x.png"],
             "FloorPlan99",
@@ -271,4 +275,17 @@ fn help_lists_every_registered_model_and_reward() {
             "{name} missing:\n{text}"
         );
     }
+}
+
+/// With no data folder named, every command reads the shipped data and says so once; one that
+/// needs no data (`train --print-config`) does not unpack it.
+#[test]
+fn the_shipped_data_is_the_default_and_says_so_once() {
+    let o = objnav(&["scenes"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert_eq!(err.matches("shipped with objnav").count(), 1, "{err}");
+    let o = objnav(&["train", "--print-config"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("shipped"), "{}", stderr(&o));
 }

@@ -36,7 +36,7 @@ fn config_from_args() -> Result<PerceptionConfig, Box<dyn std::error::Error>> {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let cfg = config_from_args()?;
-    let data = DataDir::discover(None)?;
+    let data = DataDir::new(ithor_data::shipped()?)?;
     let yaw_step: f32 = std::env::var("YAW_STEP").map_or(Ok(45.0), |v| v.parse())?;
     let yaws: Vec<f32> = (0..(360.0 / yaw_step) as u32)
         .map(|i| i as f32 * yaw_step)

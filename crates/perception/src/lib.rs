@@ -20,7 +20,7 @@
 //! use perception::{PerceptionConfig, PreparedScene, vocab::Vocabulary};
 //! use scene_core::{DataDir, ObjectType, SceneId, Silent, StateId};
 //!
-//! let data = DataDir::discover(None)?;
+//! let data = DataDir::new(ithor_data::shipped()?)?;
 //! let scene = data.load_scene("FloorPlan1".parse::<SceneId>()?)?;
 //! let vocab = Vocabulary::load(&data)?;
 //! let cfg = PerceptionConfig::with_resolution(128);

@@ -399,7 +399,7 @@ fn detector_noise_is_seeded_and_leaves_visibility_alone() {
 }
 
 fn data() -> DataDir {
-    DataDir::discover(None).unwrap()
+    DataDir::new(ithor_data::shipped().unwrap()).unwrap()
 }
 
 fn real(name: &str) -> Scene {

@@ -190,7 +190,7 @@ mod tests {
     use super::*;
 
     fn real() -> Vocabulary {
-        Vocabulary::load(&DataDir::discover(None).unwrap()).unwrap()
+        Vocabulary::load(&DataDir::new(ithor_data::shipped().unwrap()).unwrap()).unwrap()
     }
 
     #[test]

@@ -128,17 +128,15 @@ pub enum Error {
         /// What would have been accepted.
         expected: &'static str,
     },
-    /// No data directory was found.
+    /// A folder holds no iTHOR data.
     #[error(
-        "no iTHOR data found (looked in: {searched}); pass --data-dir DIR or set OBJNAV_DATA_DIR \
-         to a folder with ithor/objects and ithor/layouts. The data is public: object metadata \
-         from Kajiih/rl_ai2thor (dev/data/objects_metadata_samples), layouts from \
-         askforalfred/alfred (gen/layouts), asset database from allenai/procthor; see the section \
-         Data of objnav's README.md"
+        "{}: no iTHOR data here (a data folder holds ithor/objects/FloorPlan{{N}}.json and \
+         ithor/layouts/FloorPlan{{N}}-layout.npy, laid out as objnav's shipped data)",
+        path.display()
     )]
     NoData {
-        /// The places that were searched, joined.
-        searched: String,
+        /// The folder.
+        path: PathBuf,
     },
     /// A configuration value is invalid.
     #[error("invalid configuration: {0}")]

@@ -18,11 +18,12 @@
 //!
 //! ```no_run
 //! use scene_core::{DataDir, NavConfig, SceneId};
-//! let data = DataDir::discover(None)?;
+//! // The data shipped with objnav (crate `ithor-data`), or a folder of your own dumps.
+//! let data = DataDir::new(ithor_data::shipped()?)?;
 //! let scene = data.load_scene("FloorPlan201".parse::<SceneId>()?)?;
 //! let graph = scene.state_graph(&NavConfig::default())?;
 //! assert_eq!(graph.len(), scene.grid.len() * 16);
-//! # Ok::<(), scene_core::Error>(())
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
 mod error;
@@ -43,8 +44,7 @@ pub use error::{Error, Result};
 pub use geometry::{Aabb, Obb};
 pub use graph::{Distances, StateGraph, StateId, geodesic_metres};
 pub use loader::{
-    AssetDb, DATA_DIR_ENV, DataDir, layout_points, load_layout, load_objects, objects_to_json,
-    parse_objects,
+    AssetDb, DataDir, layout_points, load_layout, load_objects, objects_to_json, parse_objects,
 };
 pub use nav::{
     Action, AgentState, DiagonalRule, Grid, GridPoint, MAX_GRID_CELLS, NUM_ACTIONS, NUM_MOVES,

@@ -16,10 +16,10 @@
 //! use trainer::config::RunConfig;
 //! let mut cfg = RunConfig::default();
 //! cfg.train.episodes = 1000;
-//! let data = scene_core::DataDir::new("data")?;
+//! let data = scene_core::DataDir::new(ithor_data::shipped()?)?;
 //! let report = trainer::train::train(&cfg, &data, std::path::Path::new("runs/x"), &scene_core::Silent)?;
 //! println!("{} episodes at {:.0} steps/s", report.episodes, report.steps_per_second);
-//! # Ok::<(), trainer::Error>(())
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
 pub mod checkpoint;

@@ -190,7 +190,7 @@ fn any_reward_matches_the_typed_rewards() {
 
 #[test]
 fn prior_configs() {
-    let data = DataDir::discover(None).unwrap();
+    let data = DataDir::new(ithor_data::shipped().unwrap()).unwrap();
     let json = PriorConfig {
         source: PriorSource::Json,
         path: Some("priors/c2p_prob_ithor_v3_objectgoalnav_abc023b.json".into()),

@@ -1,6 +1,6 @@
 //! Loading scenes from AI2-THOR metadata dumps and ALFRED layout files.
 //!
-//! A data directory is laid out like `../shared/data`:
+//! A data directory is laid out as the shipped data (crate `ithor-data`) is:
 //!
 //! ```text
 //! DATA/ithor/objects/FloorPlan{N}.json        AI2-THOR metadata["objects"] (list or objectId map)
@@ -9,8 +9,8 @@
 //! DATA/priors/...                             embeddings and parent tables (other crates)
 //! ```
 //!
-//! [`DataDir::discover`] finds it from a flag, then `OBJNAV_DATA_DIR`, then a `shared/data`
-//! folder beside any ancestor of the working directory (so `../shared/data` from a checkout).
+//! The library takes the folder's path ([`DataDir::new`]); which folder to use (a flag, an
+//! environment variable, the shipped data) is the command line's choice.
 
 mod assets;
 mod json;
@@ -28,8 +28,6 @@ pub use assets::AssetDb;
 pub use layout::{layout_points, load_layout};
 pub use objects::{load_objects, objects_to_json, parse_objects};
 
-/// Environment variable naming the data directory.
-pub const DATA_DIR_ENV: &str = "OBJNAV_DATA_DIR";
 /// A data directory holding `ithor/` (and `priors/`).
 #[derive(Debug, Clone)]
 pub struct DataDir {
@@ -52,46 +50,12 @@ impl DataDir {
                 .map_or_else(|| PathBuf::from(".."), Path::to_owned)
         } else {
             return Err(Error::NoData {
-                searched: path.display().to_string(),
+                path: path.to_owned(),
             });
         };
         Ok(DataDir {
             root,
             assets: Arc::new(OnceLock::new()),
-        })
-    }
-
-    /// Finds the data directory: `flag`, else `$OBJNAV_DATA_DIR`, else `shared/data` beside
-    /// the working directory or any of its ancestors.
-    ///
-    /// # Errors
-    /// [`Error::NoData`] naming every place searched, with where to get the data.
-    pub fn discover(flag: Option<&Path>) -> Result<Self> {
-        if let Some(p) = flag {
-            return DataDir::new(p);
-        }
-        let mut searched = Vec::new();
-        if let Some(p) = std::env::var_os(DATA_DIR_ENV) {
-            let p = PathBuf::from(p);
-            match DataDir::new(&p) {
-                Ok(d) => return Ok(d),
-                Err(_) => searched.push(format!("${DATA_DIR_ENV}={}", p.display())),
-            }
-        }
-        if let Ok(cwd) = std::env::current_dir() {
-            for a in cwd.ancestors() {
-                let candidate = a.join("shared").join("data");
-                if let Ok(d) = DataDir::new(&candidate) {
-                    return Ok(d);
-                }
-            }
-            searched.push(format!(
-                "shared/data beside {} and its ancestors",
-                cwd.display()
-            ));
-        }
-        Err(Error::NoData {
-            searched: searched.join("; "),
         })
     }
 

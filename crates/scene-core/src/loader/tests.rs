@@ -308,9 +308,13 @@ proptest::proptest! {
 }
 
 #[test]
-fn discovery_reports_where_it_looked() {
+fn a_folder_without_data_is_named() {
     let dir = tempfile::tempdir().unwrap();
     let err = DataDir::new(dir.path()).unwrap_err();
     assert!(matches!(err, Error::NoData { .. }));
-    assert!(err.to_string().contains("OBJNAV_DATA_DIR"));
+    assert!(
+        err.to_string().contains(&dir.path().display().to_string()),
+        "{err}"
+    );
+    assert!(err.to_string().contains("ithor/objects"), "{err}");
 }
