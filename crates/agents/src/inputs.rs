@@ -511,8 +511,11 @@ mod tests {
     #[test]
     fn the_encoder_transposes_the_map_and_appends_the_cosine_column() {
         let priors = Arc::new(
-            Priors::load(&scene_core::DataDir::new(ithor_data::shipped().unwrap()).unwrap())
-                .unwrap(),
+            Priors::load(
+                &scene_core::DataDir::new(ithor_data::shipped().expect("the shipped data"))
+                    .expect("a data folder"),
+            )
+            .expect("the shipped priors"),
         );
         let enc = Encoder::new(priors.clone());
         let n = enc.nodes();

@@ -330,7 +330,10 @@ mod tests {
     use super::*;
 
     fn priors() -> Priors {
-        Priors::load(&DataDir::new(ithor_data::shipped().unwrap()).unwrap()).unwrap()
+        Priors::load(
+            &DataDir::new(ithor_data::shipped().expect("the shipped data")).expect("a data folder"),
+        )
+        .expect("the shipped priors")
     }
 
     #[test]

@@ -35,8 +35,11 @@ fn listed_names() -> Vec<String> {
 
 #[test]
 fn every_registered_model_shows_up_everywhere() {
-    let priors =
-        Priors::load(&scene_core::DataDir::new(ithor_data::shipped().unwrap()).unwrap()).unwrap();
+    let priors = Priors::load(
+        &scene_core::DataDir::new(ithor_data::shipped().expect("the shipped data"))
+            .expect("a data folder"),
+    )
+    .expect("the shipped priors");
     let dev = Device::flex();
     let dir = tempfile::tempdir().unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(21);

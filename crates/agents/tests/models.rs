@@ -19,7 +19,11 @@ use rand_chacha::ChaCha8Rng;
 fn priors() -> &'static Priors {
     static P: OnceLock<Priors> = OnceLock::new();
     P.get_or_init(|| {
-        Priors::load(&scene_core::DataDir::new(ithor_data::shipped().unwrap()).unwrap()).unwrap()
+        Priors::load(
+            &scene_core::DataDir::new(ithor_data::shipped().expect("the shipped data"))
+                .expect("a data folder"),
+        )
+        .expect("the shipped priors")
     })
 }
 

@@ -30,7 +30,8 @@ struct World {
 
 impl World {
     fn load() -> World {
-        let data = DataDir::new(ithor_data::shipped().unwrap()).unwrap();
+        let data =
+            DataDir::new(ithor_data::shipped().expect("the shipped data")).expect("a data folder");
         let scene = data
             .load_scene("FloorPlan1".parse().expect("a scene name"))
             .expect("FloorPlan1 loads");
@@ -154,8 +155,12 @@ fn train(
 #[test]
 fn every_model_trains_on_real_observations_at_both_presets() {
     let mut world = World::load();
-    let priors =
-        Arc::new(Priors::load(&DataDir::new(ithor_data::shipped().unwrap()).unwrap()).unwrap());
+    let priors = Arc::new(
+        Priors::load(
+            &DataDir::new(ithor_data::shipped().expect("the shipped data")).expect("a data folder"),
+        )
+        .expect("the shipped priors"),
+    );
     let dev = Device::flex().autodiff();
     for kind in ModelKind::ALL {
         let cfg = AnyConfig::preset(kind, Preset::Compact);

@@ -4,7 +4,8 @@
 
 use std::collections::BTreeMap;
 
-use scene_core::{ObjectType, RoomType};
+use reward_shaping::RewardTerms;
+use scene_core::{Action, AgentState, ObjectType, RoomType};
 use serde::{Deserialize, Serialize};
 
 /// How SPL measures path length.
@@ -41,6 +42,82 @@ pub struct EpisodeResult {
     pub optimal_m: Option<f32>,
     /// Sum of rewards.
     pub reward: f32,
+    /// The start and every step, when the environment recorded them
+    /// ([`crate::NavEnv::record_trajectory`]; evaluation does). Absent from older result
+    /// files and from training episodes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trajectory: Option<Trajectory>,
+}
+
+/// An episode's path, enough to draw it without playing it again: the start state and, per
+/// action, the state it led to and the reward it paid.
+///
+/// States are [`AgentState`]s: `x` and `z` in grid cells (world metres = cells × `grid_m`),
+/// `rotation` and `horizon` in degrees.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Trajectory {
+    /// The grid step in metres (0.25).
+    pub grid_m: f32,
+    /// The start state.
+    pub start: AgentState,
+    /// One entry per action, in order (as many as [`EpisodeResult::length`]).
+    pub steps: Vec<TrajectoryStep>,
+}
+
+impl Trajectory {
+    /// The state after the last step (the start for an empty trajectory).
+    pub fn end(&self) -> AgentState {
+        self.steps.last().map_or(self.start, |s| s.state)
+    }
+}
+
+fn is_zero(v: &f32) -> bool {
+    *v == 0.0
+}
+
+/// One action of a [`Trajectory`]. Reward terms that are zero are left out of the file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrajectoryStep {
+    /// The action taken.
+    pub action: Action,
+    /// The state it led to (unchanged by a failed move, a turn past a limit, or Done).
+    #[serde(flatten)]
+    pub state: AgentState,
+    /// [`RewardTerms::step_penalty`].
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub step_penalty: f32,
+    /// [`RewardTerms::success`].
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub success: f32,
+    /// [`RewardTerms::partial_target`].
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub partial_target: f32,
+    /// [`RewardTerms::partial_parents`].
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub partial_parents: f32,
+    /// [`RewardTerms::shaping`].
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub shaping: f32,
+    /// At a step that paid a partial reward, the objects that may have paid it (indices into
+    /// the scene's objects). The reward terms do not name objects, so these are the
+    /// candidates: objects of the target type for `partial_target`, of other types for
+    /// `partial_parents`, that became visible for the first time in the episode at this step;
+    /// failing that, that came into frame for the first time; failing that, all visible ones.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub objects: Vec<u16>,
+}
+
+impl TrajectoryStep {
+    /// The step's reward by term.
+    pub fn terms(&self) -> RewardTerms {
+        RewardTerms {
+            step_penalty: self.step_penalty,
+            success: self.success,
+            partial_target: self.partial_target,
+            partial_parents: self.partial_parents,
+            shaping: self.shaping,
+        }
+    }
 }
 
 impl EpisodeResult {
@@ -217,6 +294,7 @@ mod tests {
             travelled_m: 0.0,
             optimal_m: None,
             reward: 0.0,
+            trajectory: None,
         }
     }
 

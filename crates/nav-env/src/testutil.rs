@@ -14,7 +14,8 @@ use crate::episodes::{Episode, generate};
 pub(crate) fn world() -> &'static SceneSet {
     static W: OnceLock<SceneSet> = OnceLock::new();
     W.get_or_init(|| {
-        let data = DataDir::new(ithor_data::shipped().unwrap()).unwrap();
+        let data =
+            DataDir::new(ithor_data::shipped().expect("the shipped data")).expect("a data folder");
         let scene = data.load_scene("FloorPlan1".parse().unwrap()).unwrap();
         let vocab = Vocabulary::load(&data).unwrap();
         let cfg = PerceptionConfig::with_resolution(32);

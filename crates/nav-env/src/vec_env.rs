@@ -258,14 +258,14 @@ impl<'s> VecEnv<'s> {
         out.rewards.clear();
         out.dones.clear();
         out.finished.clear();
-        for i in 0..b {
+        for (i, &action) in actions.iter().enumerate() {
             self.starts[i] = false;
             let Some(id) = self.playing[i] else {
                 out.rewards.push(0.0);
                 out.dones.push(false);
                 continue;
             };
-            let o = self.envs[i].step(self.set, self.reward, actions[i]);
+            let o = self.envs[i].step(self.set, self.reward, action);
             out.rewards.push(o.terms.total());
             out.dones.push(o.done);
             if o.done {

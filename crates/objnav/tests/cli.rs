@@ -289,3 +289,21 @@ fn the_shipped_data_is_the_default_and_says_so_once() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(!stderr(&o).contains("shipped"), "{}", stderr(&o));
 }
+
+/// A reader that leaves early (`objnav scenes | head -1`) is no error.
+#[test]
+fn a_closed_pipe_is_not_an_error() {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_objnav"))
+        .arg("scenes")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Closed before the first line is written (loading the scenes comes first), so every
+    // write of the command fails with EPIPE.
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(!err.to_lowercase().contains("broken pipe"), "{err}");
+}

@@ -399,7 +399,7 @@ fn detector_noise_is_seeded_and_leaves_visibility_alone() {
 }
 
 fn data() -> DataDir {
-    DataDir::new(ithor_data::shipped().unwrap()).unwrap()
+    DataDir::new(ithor_data::shipped().expect("the shipped data")).expect("a data folder")
 }
 
 fn real(name: &str) -> Scene {

@@ -190,7 +190,10 @@ mod tests {
     use super::*;
 
     fn real() -> Vocabulary {
-        Vocabulary::load(&DataDir::new(ithor_data::shipped().unwrap()).unwrap()).unwrap()
+        Vocabulary::load(
+            &DataDir::new(ithor_data::shipped().expect("the shipped data")).expect("a data folder"),
+        )
+        .unwrap()
     }
 
     #[test]

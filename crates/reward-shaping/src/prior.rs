@@ -479,7 +479,7 @@ mod tests {
     const V3: &str = "c2p_prob_ithor_v3_objectgoalnav_abc023b.json";
 
     fn data() -> DataDir {
-        DataDir::new(ithor_data::shipped().unwrap()).unwrap()
+        DataDir::new(ithor_data::shipped().expect("the shipped data")).expect("a data folder")
     }
 
     #[test]

@@ -190,7 +190,8 @@ fn any_reward_matches_the_typed_rewards() {
 
 #[test]
 fn prior_configs() {
-    let data = DataDir::new(ithor_data::shipped().unwrap()).unwrap();
+    let data =
+        DataDir::new(ithor_data::shipped().expect("the shipped data")).expect("a data folder");
     let json = PriorConfig {
         source: PriorSource::Json,
         path: Some("priors/c2p_prob_ithor_v3_objectgoalnav_abc023b.json".into()),

@@ -86,10 +86,6 @@ pub(super) struct Window {
     value_gap: f64,
 }
 
-#[expect(
-    clippy::too_many_arguments,
-    reason = "the run's shared state, passed by parts"
-)]
 impl Window {
     /// Adds one worker record to the window.
     fn add(&mut self, event: Event) {
@@ -123,6 +119,10 @@ impl Window {
     }
 }
 
+#[expect(
+    clippy::too_many_arguments,
+    reason = "the run's shared state, passed by parts"
+)]
 pub(super) fn monitor(
     ctx: &Ctx<'_>,
     shared: &Mutex<Shared>,
