@@ -3,7 +3,8 @@
 //! and the reward of reward-shaping.
 //!
 //! Stepping is a table lookup (next state), a slice lookup (observation) and a reward
-//! evaluation; it allocates nothing.
+//! evaluation; it allocates nothing unless the environment records trajectories
+//! ([`NavEnv::record_trajectory`], off by default; evaluation turns it on).
 
 use perception::Observation;
 use reward_shaping::{
@@ -11,7 +12,7 @@ use reward_shaping::{
 };
 use scene_core::{Action, AgentState, Distances, ObjectType, RoomType, StateId, geodesic_metres};
 
-use crate::metrics::EpisodeResult;
+use crate::metrics::{EpisodeResult, Trajectory, TrajectoryStep};
 use crate::scenes::SceneSet;
 
 /// Step limits: training 30 (`--max-episode-length`), evaluation 100, 200 in living rooms
@@ -81,6 +82,14 @@ pub struct NavEnv {
     terms_total: RewardTerms,
     memory: AnyMemory,
     sightings: Vec<Sighting>,
+    /// Whether episodes record their [`Trajectory`].
+    recording: bool,
+    /// The episode's trajectory so far, when recording.
+    trajectory: Option<Trajectory>,
+    /// Objects seen visible / in frame so far this episode, when recording (for the partial
+    /// reward candidates of [`TrajectoryStep::objects`]).
+    seen_visible: Vec<u16>,
+    seen_frame: Vec<u16>,
 }
 
 impl NavEnv {
@@ -109,7 +118,26 @@ impl NavEnv {
             terms_total: RewardTerms::ZERO,
             memory: reward.new_memory(),
             sightings: Vec::with_capacity(64),
+            recording: false,
+            trajectory: None,
+            seen_visible: Vec::new(),
+            seen_frame: Vec::new(),
         }
+    }
+
+    /// Whether the episodes from the next [`NavEnv::reset`] on record their trajectory (the
+    /// start, and per step the action, the state and the reward terms) into
+    /// [`EpisodeResult::trajectory`]. Off by default: training pays nothing for it.
+    pub fn record_trajectory(&mut self, on: bool) {
+        self.recording = on;
+        if !on {
+            self.trajectory = None;
+        }
+    }
+
+    /// The trajectory of the episode so far, when recording.
+    pub fn trajectory(&self) -> Option<&Trajectory> {
+        self.trajectory.as_ref()
     }
 
     /// Starts an episode in scene `scene` (index into the set) at `start`, looking for
@@ -163,6 +191,13 @@ impl NavEnv {
         self.reward_total = 0.0;
         self.terms_total = RewardTerms::ZERO;
         reward.reset(&mut self.memory);
+        self.trajectory = self.recording.then(|| Trajectory {
+            grid_m: task.graph.step(),
+            start: task.graph.state(self.state),
+            steps: Vec::with_capacity(max_steps.min(1024) as usize),
+        });
+        self.seen_visible.clear();
+        self.seen_frame.clear();
     }
 
     /// The current observation.
@@ -256,6 +291,25 @@ impl NavEnv {
             state: Some(graph.state(self.state).into()),
         };
         let terms = reward.step(&mut self.memory, &ctx);
+        if let Some(t) = self.trajectory.as_mut() {
+            let objects = partial_candidates(
+                &self.sightings,
+                self.target,
+                &terms,
+                &mut self.seen_visible,
+                &mut self.seen_frame,
+            );
+            t.steps.push(TrajectoryStep {
+                action,
+                state: graph.state(self.state),
+                step_penalty: terms.step_penalty,
+                success: terms.success,
+                partial_target: terms.partial_target,
+                partial_parents: terms.partial_parents,
+                shaping: terms.shaping,
+                objects,
+            });
+        }
         self.reward_total += terms.total();
         self.terms_total += terms;
         self.done = done;
@@ -284,8 +338,68 @@ impl NavEnv {
             travelled_m: self.travelled_m,
             optimal_m: self.optimal_m,
             reward: self.reward_total,
+            trajectory: self.trajectory.clone(),
         }
     }
+}
+
+/// The objects that may have paid this step's partial terms (see [`TrajectoryStep::objects`]),
+/// and the update of the objects seen so far. Empty (and allocation-free) at steps that paid no
+/// partial reward.
+fn partial_candidates(
+    sightings: &[Sighting],
+    target: ObjectType,
+    terms: &RewardTerms,
+    seen_visible: &mut Vec<u16>,
+    seen_frame: &mut Vec<u16>,
+) -> Vec<u16> {
+    let (pays_target, pays_parents) = (terms.partial_target != 0.0, terms.partial_parents != 0.0);
+    let id = |s: &Sighting| u16::try_from(s.object).unwrap_or(u16::MAX);
+    let mut objects = Vec::new();
+    if pays_target || pays_parents {
+        let wanted = |s: &&Sighting| {
+            if s.object_type == target {
+                pays_target
+            } else {
+                pays_parents
+            }
+        };
+        objects.extend(
+            sightings
+                .iter()
+                .filter(wanted)
+                .filter(|s| s.visible && !seen_visible.contains(&id(s)))
+                .map(id),
+        );
+        if objects.is_empty() {
+            objects.extend(
+                sightings
+                    .iter()
+                    .filter(wanted)
+                    .filter(|s| !seen_frame.contains(&id(s)))
+                    .map(id),
+            );
+        }
+        if objects.is_empty() {
+            objects.extend(
+                sightings
+                    .iter()
+                    .filter(wanted)
+                    .filter(|s| s.visible)
+                    .map(id),
+            );
+        }
+    }
+    for s in sightings {
+        let o = id(s);
+        if s.visible && !seen_visible.contains(&o) {
+            seen_visible.push(o);
+        }
+        if !seen_frame.contains(&o) {
+            seen_frame.push(o);
+        }
+    }
+    objects
 }
 
 #[cfg(test)]
@@ -360,6 +474,102 @@ mod tests {
         assert!(last.done && !last.success);
         assert_eq!(env.result(w).length, 3);
         let _ = Rotation::COUNT;
+    }
+
+    #[test]
+    fn play_records_trajectories_that_match_the_results() {
+        let (w, r) = (world(), binary());
+        let list = crate::testutil::episodes(6, 11);
+        let mut policy = crate::RandomPolicy::new(3);
+        let opts = crate::PlayOptions {
+            envs: 4,
+            ..crate::PlayOptions::default()
+        };
+        let results = crate::play(&mut policy, w, &r, &list, &opts, &scene_core::Silent).unwrap();
+        let g = &w.tasks()[0].graph;
+        for (e, res) in list.iter().zip(&results) {
+            let t = res.trajectory.as_ref().expect("play records trajectories");
+            assert_eq!(t.start, e.start.state().unwrap());
+            assert_eq!(t.steps.len(), res.length as usize);
+            approx::assert_relative_eq!(t.grid_m, 0.25);
+            // Replaying the recorded actions from the start gives the recorded states.
+            let mut s = g.id(&t.start).unwrap();
+            for st in &t.steps {
+                if st.action != Action::Done {
+                    s = g.next(s, st.action);
+                }
+                assert_eq!(g.state(s), st.state);
+            }
+            assert_eq!(
+                t.steps.last().unwrap().action == Action::Done && res.success,
+                res.success
+            );
+            assert_eq!(t.end(), t.steps.last().unwrap().state);
+            let sum: f32 = t.steps.iter().map(|s| s.terms().total()).sum();
+            approx::assert_relative_eq!(sum, res.reward, epsilon = 1e-4);
+            // The file form round-trips.
+            let back: EpisodeResult =
+                serde_json::from_str(&serde_json::to_string(res).unwrap()).unwrap();
+            assert_eq!(&back, res);
+        }
+        // Training environments record nothing.
+        let mut env = NavEnv::new(w, &r);
+        env.reset(w, &r, 0, g.state(StateId(0)), ObjectType::Toaster, 5);
+        env.step(w, &r, Action::RotateLeft);
+        assert!(env.trajectory().is_none());
+        assert!(env.result(w).trajectory.is_none());
+    }
+
+    #[test]
+    fn partial_reward_candidates_are_the_newly_seen_objects_of_the_paying_kind() {
+        let sight = |object, object_type, visible| Sighting {
+            object,
+            object_type,
+            visible,
+            box_area: 0.1,
+            mean_box_depth: 1.0,
+        };
+        let t = ObjectType::Toaster;
+        let parents = RewardTerms {
+            partial_parents: 0.3,
+            ..RewardTerms::ZERO
+        };
+        let (mut vis, mut frame) = (Vec::new(), Vec::new());
+        // Nothing paid: no candidates, but the sightings are remembered.
+        let seen = [sight(1, ObjectType::Cabinet, true), sight(2, t, true)];
+        assert!(partial_candidates(&seen, t, &RewardTerms::ZERO, &mut vis, &mut frame).is_empty());
+        let now = [
+            sight(1, ObjectType::Cabinet, true),
+            sight(3, ObjectType::CounterTop, true),
+            sight(4, ObjectType::Sink, false),
+            sight(2, t, true),
+        ];
+        assert_eq!(
+            partial_candidates(&now, t, &parents, &mut vis, &mut frame),
+            vec![3]
+        );
+        // Nothing newly visible: the newly in-frame ones, else every visible one.
+        let later = [
+            sight(4, ObjectType::Sink, true),
+            sight(5, ObjectType::Pan, false),
+        ];
+        let _ = partial_candidates(&later, t, &RewardTerms::ZERO, &mut vis, &mut frame);
+        let again = [
+            sight(1, ObjectType::Cabinet, true),
+            sight(6, ObjectType::Pot, false),
+        ];
+        assert_eq!(
+            partial_candidates(&again, t, &parents, &mut vis, &mut frame),
+            vec![6]
+        );
+        let target = RewardTerms {
+            partial_target: 1.0,
+            ..RewardTerms::ZERO
+        };
+        assert_eq!(
+            partial_candidates(&now, t, &target, &mut vis, &mut frame),
+            vec![2]
+        );
     }
 
     #[test]

@@ -57,6 +57,8 @@ pub fn play(
     let b = opts.envs.min(episodes.len()).max(1);
     let mut source = EpisodeList::new(episodes, opts.limits);
     let mut envs = VecEnv::new(set, reward, b)?;
+    // Results keep each episode's path and reward terms (`objnav episode` draws them).
+    envs.record_trajectories(true);
     envs.reset(&mut source)?;
     policy.begin(b)?;
     progress.start("episodes", episodes.len() as u64);

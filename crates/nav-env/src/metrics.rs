@@ -54,7 +54,7 @@ pub struct EpisodeResult {
 ///
 /// States are [`AgentState`]s: `x` and `z` in grid cells (world metres = cells × `grid_m`),
 /// `rotation` and `horizon` in degrees.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Trajectory {
     /// The grid step in metres (0.25).
     pub grid_m: f32,
@@ -347,6 +347,39 @@ mod tests {
         assert_eq!(k_long.episodes, 1);
         assert!(!s.per_room.contains_key(&RoomType::Bathroom));
         assert_eq!(Summary::of(&[], PathMetric::Actions).all.episodes, 0);
+    }
+
+    #[test]
+    fn results_without_a_trajectory_still_load_and_zero_terms_are_left_out() {
+        let old = r#"{"scene":"FloorPlan21","room":"kitchen","target":"Toaster","success":true,
+            "length":4,"optimal":4,"travelled_m":0.5,"optimal_m":0.5,"reward":5.0}"#;
+        let r: EpisodeResult = serde_json::from_str(old).unwrap();
+        assert!(r.trajectory.is_none());
+        assert!(!serde_json::to_string(&r).unwrap().contains("trajectory"));
+        let step = TrajectoryStep {
+            action: Action::MoveAhead,
+            state: AgentState {
+                x: 3,
+                z: -4,
+                rotation: scene_core::Rotation::from_degrees(90).unwrap(),
+                horizon: 30,
+            },
+            step_penalty: -0.01,
+            success: 0.0,
+            partial_target: 0.0,
+            partial_parents: 0.5,
+            shaping: 0.0,
+            objects: vec![7],
+        };
+        let json = serde_json::to_value(&step).unwrap();
+        assert_eq!(
+            json,
+            serde_json::json!({"action": "MoveAhead", "x": 3, "z": -4, "rotation": 90,
+                "horizon": 30, "step_penalty": -0.01f32, "partial_parents": 0.5, "objects": [7]})
+        );
+        let back: TrajectoryStep = serde_json::from_value(json).unwrap();
+        assert_eq!(back, step);
+        approx::assert_relative_eq!(back.terms().total(), 0.49);
     }
 
     #[test]

@@ -281,6 +281,14 @@ impl<'s> VecEnv<'s> {
         Ok(())
     }
 
+    /// Whether the episodes started from now on record their trajectory into
+    /// [`EpisodeResult::trajectory`] ([`NavEnv::record_trajectory`]); off by default.
+    pub fn record_trajectories(&mut self, on: bool) {
+        for e in &mut self.envs {
+            e.record_trajectory(on);
+        }
+    }
+
     /// Number of slots `B`.
     pub fn num_envs(&self) -> usize {
         self.envs.len()
