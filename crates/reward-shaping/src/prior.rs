@@ -335,7 +335,8 @@ impl RelationPrior {
     /// Parses a `{room: {target: {parent: p}}}` table; `file` names it in errors.
     ///
     /// Room keys are MJOLNIR's (`Kitchen`, `Living_Room`, `Bedroom`, `Bathroom`) or ours
-    /// (`living_room`); a top-level `source` string is allowed and ignored.
+    /// (`living-room`, or `living_room` as earlier files have it); a top-level `source` string is
+    /// allowed and ignored.
     ///
     /// # Errors
     /// - [`Error::PriorFormat`] when the text is not such a table;

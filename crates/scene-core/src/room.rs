@@ -12,12 +12,16 @@ use serde::{Deserialize, Serialize};
 use crate::{Error, Result};
 
 /// The four iTHOR room types, in the reference code's order.
+///
+/// Names are kebab-case like every other value of objnav (`living-room`, as `mjolnir-o`);
+/// `living_room`, the name of earlier files, is still read.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[serde(rename_all = "kebab-case")]
 pub enum RoomType {
     /// FloorPlan1–30.
     Kitchen,
     /// FloorPlan201–230.
+    #[serde(alias = "living_room")]
     LivingRoom,
     /// FloorPlan301–330.
     Bedroom,
@@ -49,11 +53,11 @@ impl RoomType {
         }
     }
 
-    /// snake_case name, as used in files and on the command line (`living_room`).
+    /// The name, as used in files and on the command line (`living-room`).
     pub const fn name(self) -> &'static str {
         match self {
             RoomType::Kitchen => "kitchen",
-            RoomType::LivingRoom => "living_room",
+            RoomType::LivingRoom => "living-room",
             RoomType::Bedroom => "bedroom",
             RoomType::Bathroom => "bathroom",
         }
@@ -82,11 +86,15 @@ impl FromStr for RoomType {
     fn from_str(s: &str) -> Result<Self> {
         RoomType::ALL
             .into_iter()
-            .find(|r| r.name() == s || r.prior_key() == s)
+            .find(|r| {
+                r.name() == s
+                    || r.prior_key() == s
+                    || (s == "living_room" && *r == RoomType::LivingRoom)
+            })
             .ok_or_else(|| Error::InvalidName {
                 what: "room type",
                 name: s.to_owned(),
-                expected: "kitchen, living_room, bedroom or bathroom",
+                expected: "kitchen, living-room, bedroom or bathroom",
             })
     }
 }
@@ -393,5 +401,30 @@ mod tests {
             assert_eq!(s.name().parse::<Split>().unwrap(), s);
         }
         assert!("garage".parse::<RoomType>().is_err());
+    }
+}
+
+#[cfg(test)]
+mod naming_tests {
+    use super::*;
+
+    /// Room types are written kebab-case, as every other value, and the earlier snake_case
+    /// name is still read (files written before the change load).
+    #[test]
+    fn room_types_are_kebab_case_and_read_the_old_name() {
+        assert_eq!(RoomType::LivingRoom.to_string(), "living-room");
+        for name in ["living-room", "living_room", "Living_Room"] {
+            assert_eq!(name.parse::<RoomType>().unwrap(), RoomType::LivingRoom, "{name}");
+        }
+        assert_eq!(
+            serde_json::to_string(&RoomType::LivingRoom).unwrap(),
+            "\"living-room\""
+        );
+        for json in ["\"living-room\"", "\"living_room\""] {
+            let r: RoomType = serde_json::from_str(json).unwrap();
+            assert_eq!(r, RoomType::LivingRoom);
+        }
+        let err = "hall".parse::<RoomType>().unwrap_err().to_string();
+        assert!(err.contains("living-room"), "{err}");
     }
 }
