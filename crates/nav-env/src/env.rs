@@ -290,15 +290,24 @@ impl NavEnv {
             privileged,
             state: Some(graph.state(self.state).into()),
         };
+        // Recording keeps the reward's memory before the step, to ask it afterwards which
+        // sightings paid the partial terms.
+        let before = self.trajectory.as_ref().map(|_| self.memory.clone());
         let terms = reward.step(&mut self.memory, &ctx);
-        if let Some(t) = self.trajectory.as_mut() {
-            let objects = partial_candidates(
+        if let (Some(t), Some(before)) = (self.trajectory.as_mut(), before) {
+            let mut objects = partial_candidates(
                 &self.sightings,
                 self.target,
                 &terms,
                 &mut self.seen_visible,
                 &mut self.seen_frame,
             );
+            if !objects.is_empty() {
+                let paid = paying_sightings(reward, &before, &ctx, &terms);
+                if !paid.is_empty() {
+                    objects = paid;
+                }
+            }
             t.steps.push(TrajectoryStep {
                 action,
                 state: graph.state(self.state),
@@ -341,6 +350,43 @@ impl NavEnv {
             trajectory: self.trajectory.clone(),
         }
     }
+}
+
+/// The sightings without which the reward, from memory `before`, pays different partial terms
+/// than `terms` (leave one out: exact for rewards that pay per object, empty when only several
+/// together make a difference).
+fn paying_sightings(
+    reward: &AnyReward,
+    before: &AnyMemory,
+    ctx: &StepContext<'_>,
+    terms: &RewardTerms,
+) -> Vec<u16> {
+    let mut rest: Vec<Sighting> = Vec::with_capacity(ctx.sightings.len());
+    let mut paid = Vec::new();
+    for (k, s) in ctx.sightings.iter().enumerate() {
+        rest.clear();
+        rest.extend(
+            ctx.sightings
+                .iter()
+                .enumerate()
+                .filter(|(j, _)| *j != k)
+                .map(|(_, s)| *s),
+        );
+        let mut memory = before.clone();
+        let alt = reward.step(
+            &mut memory,
+            &StepContext {
+                sightings: &rest,
+                ..*ctx
+            },
+        );
+        if (alt.partial_target - terms.partial_target).abs() > 1e-7
+            || (alt.partial_parents - terms.partial_parents).abs() > 1e-7
+        {
+            paid.push(u16::try_from(s.object).unwrap_or(u16::MAX));
+        }
+    }
+    paid
 }
 
 /// The objects that may have paid this step's partial terms (see [`TrajectoryStep::objects`]),

@@ -98,11 +98,13 @@ pub struct TrajectoryStep {
     /// [`RewardTerms::shaping`].
     #[serde(default, skip_serializing_if = "is_zero")]
     pub shaping: f32,
-    /// At a step that paid a partial reward, the objects that may have paid it (indices into
-    /// the scene's objects). The reward terms do not name objects, so these are the
-    /// candidates: objects of the target type for `partial_target`, of other types for
-    /// `partial_parents`, that became visible for the first time in the episode at this step;
-    /// failing that, that came into frame for the first time; failing that, all visible ones.
+    /// At a step that paid a partial reward, the objects that paid it (indices into the
+    /// scene's objects): the sightings without which the reward would have paid different
+    /// partial terms (asked of the reward, leaving one sighting out at a time). When no single
+    /// sighting makes a difference, the candidates: objects of the target type for
+    /// `partial_target`, of other types for `partial_parents`, that became visible for the first
+    /// time in the episode at this step; failing that, that came into frame for the first time;
+    /// failing that, all visible ones.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub objects: Vec<u16>,
 }

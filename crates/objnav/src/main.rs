@@ -25,6 +25,7 @@ use scene_core::{AgentState, NavConfig, Rotation, SceneId, Split};
 
 use crate::data::Data;
 
+mod cmd_episode;
 mod cmd_episodes;
 mod cmd_eval;
 mod cmd_prepare;
@@ -75,6 +76,8 @@ enum Command {
     Eval(cmd_eval::Args),
     /// Write a fixed, seeded episode file.
     Episodes(cmd_episodes::Args),
+    /// Draw one evaluated episode from above: path, target, paying parents, reward per step.
+    Episode(cmd_episode::Args),
 }
 
 #[derive(Subcommand)]
@@ -149,6 +152,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Train(args) => cmd_train::run(args, &data),
         Command::Eval(args) => cmd_eval::run(args, &data),
         Command::Episodes(args) => cmd_episodes::run(args, &data),
+        Command::Episode(args) => cmd_episode::run(args, &data),
         Command::Scene {
             command: SceneCommand::Show { scene, png, pose },
         } => {

@@ -1,11 +1,14 @@
 //! Top-down pictures of a scene (`objnav scene show`): the floor, the reachable grid, object
-//! footprints coloured by type with labels, and an optional agent pose arrow.
+//! footprints coloured by type with labels, and an optional agent pose arrow; and of an
+//! evaluation episode on it (`objnav episode`): the path, the target instances, the parents that
+//! paid partial rewards, and a strip chart of the reward terms per step.
 
 use std::path::Path;
 
 use anyhow::Context as _;
 use image::{Rgb, RgbImage};
-use scene_core::{AgentState, NavConfig, Scene};
+use nav_env::metrics::{EpisodeResult, PathMetric, Trajectory};
+use scene_core::{Action, AgentState, NavConfig, Scene};
 
 /// Pixels per metre.
 const SCALE: f32 = 90.0;
@@ -37,14 +40,41 @@ impl View {
 }
 
 pub(crate) fn draw(scene: &Scene, cfg: &NavConfig, pose: Option<&AgentState>) -> RgbImage {
+    let (mut img, view) = draw_scene(scene, 0, 14, &|_| None);
+    let h = img.height();
+    if let Some(s) = pose {
+        draw_agent(&mut img, &view, cfg, s);
+    }
+    let caption = format!(
+        "{} ({}): {} objects, {} reachable points, {:.2} m grid",
+        scene.name,
+        scene.room_type,
+        scene.objects.len(),
+        scene.grid.len(),
+        scene.grid.step()
+    );
+    text(&mut img, 4.0, (h - 11) as f32, &caption, Rgb([0, 0, 0]));
+    img
+}
+
+/// The floor, the grid and the objects, on a canvas at least `min_w` wide (the map centred)
+/// with `below` empty rows under the map; `highlight` gives objects an outline colour.
+fn draw_scene(
+    scene: &Scene,
+    min_w: u32,
+    below: u32,
+    highlight: &dyn Fn(usize) -> Option<Rgb<u8>>,
+) -> (RgbImage, View) {
     let floor = scene.floor_box();
     let (lo, hi) = (floor.min(), floor.max());
+    let map_w = ((hi.x - lo.x + 2.0 * MARGIN) * SCALE).ceil() as u32;
+    let w = map_w.max(min_w);
+    let pad = (w - map_w) as f32 / 2.0 / SCALE;
     let view = View {
-        min_x: lo.x - MARGIN,
+        min_x: lo.x - MARGIN - pad,
         max_z: hi.z + MARGIN,
     };
-    let w = ((hi.x - lo.x + 2.0 * MARGIN) * SCALE).ceil() as u32;
-    let h = ((hi.z - lo.z + 2.0 * MARGIN) * SCALE).ceil() as u32 + 14;
+    let h = ((hi.z - lo.z + 2.0 * MARGIN) * SCALE).ceil() as u32 + below;
     let mut img = RgbImage::from_pixel(w, h, Rgb([255, 255, 255]));
     // Floor.
     let (x0, y0) = view.px(lo.x, hi.z);
@@ -86,20 +116,316 @@ pub(crate) fn draw(scene: &Scene, cfg: &NavConfig, pose: Option<&AgentState>) ->
             line(&mut img, a, c, darken(colour));
         }
     }
-    draw_labels(&mut img, scene, &view, &order);
-    if let Some(s) = pose {
-        draw_agent(&mut img, &view, cfg, s);
+    // Highlighted objects on top, with a thick outline.
+    for &i in &order {
+        let Some(c) = highlight(i) else { continue };
+        let b = scene.objects[i].best_box();
+        let quad = convex_hull(b.corners().iter().map(|c| view.px(c.x, c.z)).collect());
+        fill_polygon(&mut img, &quad, c, 0.3);
+        for k in 0..quad.len() {
+            thick_line(&mut img, quad[k], quad[(k + 1) % quad.len()], c, 3.0);
+        }
     }
-    let caption = format!(
-        "{} ({}): {} objects, {} reachable points, {:.2} m grid",
-        scene.name,
-        scene.room_type,
-        scene.objects.len(),
-        scene.grid.len(),
-        step
+    draw_labels(&mut img, scene, &view, &order);
+    (img, view)
+}
+
+/// Outline of the target instances.
+const TARGET: Rgb<u8> = Rgb([215, 25, 30]);
+/// Outline of the parents that paid partial rewards.
+const PARENT: Rgb<u8> = Rgb([25, 95, 230]);
+/// The start marker.
+const START: Rgb<u8> = Rgb([0, 150, 60]);
+/// Path colour at the start and at the end.
+const PATH_FROM: Rgb<u8> = Rgb([30, 30, 30]);
+const PATH_TO: Rgb<u8> = Rgb([255, 130, 0]);
+/// The reward terms in the strip chart: name, colour.
+const TERMS: [(&str, Rgb<u8>); 5] = [
+    ("step_penalty", Rgb([110, 110, 110])),
+    ("success", Rgb([0, 160, 70])),
+    ("partial_target", Rgb([215, 25, 30])),
+    ("partial_parents", Rgb([25, 95, 230])),
+    ("shaping", Rgb([160, 60, 200])),
+];
+/// Height of the strip chart's plot area.
+const CHART_H: u32 = 130;
+/// Left margin of the chart (y labels).
+const CHART_LEFT: f32 = 56.0;
+/// Line height of 8×8 text.
+const LINE: f32 = 12.0;
+
+/// Draws episode `index` of an evaluation (`result`, which must hold a trajectory) on `scene`;
+/// `source` names the result file in the caption.
+pub(crate) fn draw_episode(
+    scene: &Scene,
+    result: &EpisodeResult,
+    index: usize,
+    source: &str,
+) -> anyhow::Result<RgbImage> {
+    let traj = result.trajectory.as_ref().with_context(|| {
+        format!("episode {index} of {source} holds no trajectory (written by an older objnav eval: evaluate again)")
+    })?;
+    let target = result.target;
+    let mut parents: Vec<usize> = traj
+        .steps
+        .iter()
+        .filter(|s| s.partial_parents != 0.0)
+        .flat_map(|s| s.objects.iter().map(|&o| usize::from(o)))
+        .filter(|&o| o < scene.objects.len() && scene.objects[o].object_type != target)
+        .collect();
+    parents.sort_unstable();
+    parents.dedup();
+    let highlight = |i: usize| {
+        if scene.objects[i].object_type == target {
+            Some(TARGET)
+        } else if parents.binary_search(&i).is_ok() {
+            Some(PARENT)
+        } else {
+            None
+        }
+    };
+    let spl = result.spl(PathMetric::Actions);
+    let title = format!(
+        "episode {index} of {source}: {} ({}), target {}",
+        result.scene,
+        result.room,
+        target.name()
     );
-    text(&mut img, 4.0, (h - 11) as f32, &caption, Rgb([0, 0, 0]));
-    img
+    let stats = format!(
+        "success: {}  length: {}  optimal: {}  SPL: {spl:.3}  reward: {:.3}  travelled: {:.2} m",
+        if result.success { "yes" } else { "no" },
+        result.length,
+        result
+            .optimal
+            .map_or_else(|| "unreachable".to_owned(), |l| l.to_string()),
+        result.reward,
+        result.travelled_m,
+    );
+    let min_w = (8 * title.len().max(stats.len()).max(76) + 16) as u32;
+    let below = (3.0 * LINE + 8.0) as u32 + CHART_H + (4.0 * LINE) as u32;
+    let (mut img, view) = draw_scene(scene, min_w, below, &highlight);
+    // Target instances also get a ring, so that small ones stand out.
+    for o in scene.objects.iter().filter(|o| o.object_type == target) {
+        let (cx, cy) = view.px(o.aabb.center.x, o.aabb.center.z);
+        ring(&mut img, cx, cy, 11.0, TARGET);
+    }
+    draw_path(&mut img, &view, traj);
+    let map_h = img.height() - below;
+    let mut y = map_h as f32 + 4.0;
+    // Map legend.
+    let mut x = 4.0;
+    for (name, c) in [
+        ("start", START),
+        ("target instances", TARGET),
+        ("parents that paid", PARENT),
+    ] {
+        x = legend_entry(&mut img, x, y, name, c);
+    }
+    text(&mut img, x, y, "path:", Rgb([0, 0, 0]));
+    x = legend_entry(&mut img, x + 48.0, y, "first step ->", PATH_FROM);
+    legend_entry(&mut img, x - 8.0, y, "last (arrows: heading)", PATH_TO);
+    y += LINE;
+    // Term legend.
+    x = 4.0;
+    text(&mut img, x, y, "reward per step:", Rgb([0, 0, 0]));
+    x += 8.0 * 17.0;
+    for (name, c) in TERMS {
+        x = legend_entry(&mut img, x, y, name, c);
+    }
+    y += LINE + 6.0;
+    draw_chart(&mut img, y, traj);
+    y += CHART_H as f32 + LINE + 8.0;
+    text(&mut img, 4.0, y, &title, Rgb([0, 0, 0]));
+    text(&mut img, 4.0, y + LINE, &stats, Rgb([0, 0, 0]));
+    Ok(img)
+}
+
+/// A coloured square and a name at (x, y); returns where the next entry starts.
+fn legend_entry(img: &mut RgbImage, x: f32, y: f32, name: &str, c: Rgb<u8>) -> f32 {
+    fill_rect(img, x, y, x + 7.0, y + 7.0, c, 1.0);
+    text(img, x + 11.0, y, name, Rgb([0, 0, 0]));
+    x + 11.0 + 8.0 * name.len() as f32 + 14.0
+}
+
+fn lerp(a: Rgb<u8>, b: Rgb<u8>, t: f32) -> Rgb<u8> {
+    Rgb(std::array::from_fn(|k| {
+        (f32::from(a.0[k]) * (1.0 - t) + f32::from(b.0[k]) * t).round() as u8
+    }))
+}
+
+/// The path as a polyline from dark (start) to orange (end), a heading arrow at every state,
+/// the start ringed.
+fn draw_path(img: &mut RgbImage, view: &View, traj: &Trajectory) {
+    let states: Vec<AgentState> = std::iter::once(traj.start)
+        .chain(traj.steps.iter().map(|s| s.state))
+        .collect();
+    let n = (states.len() - 1).max(1) as f32;
+    let at = |s: &AgentState| view.px(s.x as f32 * traj.grid_m, s.z as f32 * traj.grid_m);
+    for (k, w) in states.windows(2).enumerate() {
+        if (w[0].x, w[0].z) != (w[1].x, w[1].z) {
+            let c = lerp(PATH_FROM, PATH_TO, (k as f32 + 0.5) / n);
+            thick_line(img, at(&w[0]), at(&w[1]), c, 3.0);
+        }
+    }
+    let mut drawn: Vec<(i32, i32, u32)> = Vec::new();
+    for (k, s) in states.iter().enumerate().rev() {
+        let key = (s.x, s.z, s.rotation.degrees());
+        if drawn.contains(&key) {
+            continue;
+        }
+        drawn.push(key);
+        let (cx, cy) = at(s);
+        let yaw = (s.rotation.degrees() as f32).to_radians();
+        let (dx, dy) = (yaw.sin(), -yaw.cos());
+        let tip = (cx + dx * 14.0, cy + dy * 14.0);
+        let base = (cx + dx * 6.0, cy + dy * 6.0);
+        let left = (base.0 - dy * 4.0, base.1 + dx * 4.0);
+        let right = (base.0 + dy * 4.0, base.1 - dx * 4.0);
+        let c = lerp(PATH_FROM, PATH_TO, k as f32 / n);
+        line(img, (cx, cy), base, c);
+        fill_polygon(img, &[tip, left, right], c, 1.0);
+    }
+    let (sx, sy) = at(&traj.start);
+    ring(img, sx, sy, 8.0, START);
+    text(img, sx - 12.0, sy - 20.0, "start", START);
+    if let Some(last) = traj.steps.last() {
+        let (ex, ey) = at(&last.state);
+        let c = if last.action == Action::Done && last.success > 0.0 {
+            START
+        } else {
+            TARGET
+        };
+        fill_rect(img, ex - 3.0, ey - 3.0, ex + 3.0, ey + 3.0, c, 1.0);
+    }
+}
+
+/// A ring of radius `r`, 2 px wide.
+fn ring(img: &mut RgbImage, cx: f32, cy: f32, r: f32, c: Rgb<u8>) {
+    for y in (cy - r - 2.0) as i64..=(cy + r + 2.0) as i64 {
+        for x in (cx - r - 2.0) as i64..=(cx + r + 2.0) as i64 {
+            let d = ((x as f32 - cx).powi(2) + (y as f32 - cy).powi(2)).sqrt();
+            if (d - r).abs() <= 1.2 {
+                blend(img, x, y, c, 1.0);
+            }
+        }
+    }
+}
+
+/// Signed log scale: 0 at 0, ±1 at ±0.01, ±2 at ±0.1, … (step penalties and success rewards
+/// on one axis).
+fn symlog(v: f32) -> f32 {
+    v.signum() * (1.0 + v.abs() / 0.01).log10()
+}
+
+/// The reward terms per step as grouped bars on a signed log axis, from row `top`.
+fn draw_chart(img: &mut RgbImage, top: f32, traj: &Trajectory) {
+    let grey = Rgb([200, 200, 200]);
+    let (left, right) = (CHART_LEFT, img.width() as f32 - 12.0);
+    let bottom = top + CHART_H as f32;
+    let values: Vec<[f32; 5]> = traj
+        .steps
+        .iter()
+        .map(|s| {
+            [
+                s.step_penalty,
+                s.success,
+                s.partial_target,
+                s.partial_parents,
+                s.shaping,
+            ]
+        })
+        .collect();
+    let used: Vec<usize> = (0..5)
+        .filter(|&t| values.iter().any(|v| v[t] != 0.0))
+        .collect();
+    let (mut lo, mut hi) = (symlog(-0.01), symlog(0.01));
+    for v in values.iter().flatten() {
+        lo = lo.min(symlog(*v));
+        hi = hi.max(symlog(*v));
+    }
+    let y_of = |f: f32| bottom - (f - lo) / (hi - lo) * CHART_H as f32;
+    // Ticks and grid lines (labels that would overlap the previous one are left out).
+    let mut labelled: Vec<f32> = Vec::new();
+    for tick in [0.0f32, -0.01, 0.01, -0.1, 0.1, -1.0, 1.0, -10.0, 10.0] {
+        let f = symlog(tick);
+        if f < lo - 1e-6 || f > hi + 1e-6 {
+            continue;
+        }
+        let y = y_of(f);
+        let c = if tick == 0.0 { Rgb([0, 0, 0]) } else { grey };
+        line(img, (left, y), (right, y), c);
+        if labelled.iter().any(|l| (l - y).abs() < 12.0) {
+            continue;
+        }
+        labelled.push(y);
+        let label = format!("{tick}");
+        text(
+            img,
+            left - 4.0 - 8.0 * label.len() as f32,
+            y - 4.0,
+            &label,
+            Rgb([0, 0, 0]),
+        );
+    }
+    line(img, (left, top), (left, bottom), Rgb([0, 0, 0]));
+    let n = values.len().max(1);
+    let slot = (right - left) / n as f32;
+    let bar = (slot * 0.8 / used.len().max(1) as f32).max(1.0);
+    let zero = y_of(0.0);
+    for (k, v) in values.iter().enumerate() {
+        let x0 = left + slot * k as f32 + slot * 0.1;
+        for (j, &t) in used.iter().enumerate() {
+            if v[t] == 0.0 {
+                continue;
+            }
+            let x = x0 + bar * j as f32;
+            fill_rect(
+                img,
+                x,
+                zero,
+                x + bar - 1.0,
+                y_of(symlog(v[t])),
+                TERMS[t].1,
+                1.0,
+            );
+        }
+    }
+    // Step numbers under the axis, spaced so they do not collide.
+    let every = [1usize, 2, 5, 10, 20, 25, 50, 100, 200, 500]
+        .into_iter()
+        .find(|e| slot * *e as f32 >= 32.0)
+        .unwrap_or(1000);
+    for k in (1..=n).filter(|k| *k == 1 || k % every == 0) {
+        let label = k.to_string();
+        let cx = left + slot * (k as f32 - 0.5);
+        text(
+            img,
+            cx - 4.0 * label.len() as f32,
+            bottom + 3.0,
+            &label,
+            Rgb([0, 0, 0]),
+        );
+    }
+    text(img, 4.0, bottom + 3.0, "step", Rgb([0, 0, 0]));
+}
+
+/// A line `w` pixels wide.
+fn thick_line(img: &mut RgbImage, a: (f32, f32), b: (f32, f32), c: Rgb<u8>, w: f32) {
+    let n = ((b.0 - a.0).abs().max((b.1 - a.1).abs()).ceil() as usize).max(1);
+    let r = w / 2.0;
+    for k in 0..=n {
+        let t = k as f32 / n as f32;
+        let (x, y) = (a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t);
+        fill_rect(
+            img,
+            x - r + 0.5,
+            y - r + 0.5,
+            x + r - 0.5,
+            y + r - 0.5,
+            c,
+            1.0,
+        );
+    }
 }
 
 /// Type names over the boxes (after all boxes), skipping any that would overlap an earlier one.
