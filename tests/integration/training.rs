@@ -1,5 +1,6 @@
 //! The trainer on real prepared scenes: a short run learns, a killed run resumes, and a seeded
-//! one-worker run is deterministic.
+//! one-worker run is deterministic; the manifest records every session and evaluation results
+//! are named by checkpoint, episode set and policy mode.
 
 use std::path::Path;
 
@@ -9,6 +10,7 @@ use scene_core::Silent;
 use scene_core::{Split, SplitPart};
 use trainer::config::RunConfig;
 use trainer::eval::{EvalOverrides, evaluate_run};
+use trainer::manifest::Manifest;
 use trainer::train::{resume, train};
 
 /// The scene of the training tests: FloorPlan405, the smallest training bathroom (27 points),
@@ -120,6 +122,77 @@ fn a_killed_run_resumes_from_its_last_checkpoint() {
     let last = trainer::checkpoint::latest(&run).unwrap().unwrap();
     assert_eq!(last.state.resumes, 1);
     assert!(last.state.frames > found.state.frames);
+    // The manifest holds both sessions: the first run (the refused start added none) and the
+    // resume, with the run's configuration and the seeds the workers used.
+    let m = Manifest::load(&run).unwrap().expect("a manifest");
+    assert_eq!(m.sessions.len(), 2, "{m:?}");
+    let (first, second) = (&m.sessions[0], &m.sessions[1]);
+    assert!(!first.resumed && second.resumed);
+    assert_eq!(first.episodes_from, 0);
+    assert!(first.episodes_to.unwrap() >= 3000);
+    assert_eq!(second.episodes_from, found.state.episodes);
+    assert_eq!(second.episodes_to, Some(report.episodes));
+    assert!(first.ended.is_some() && second.ended.is_some() && m.ended.is_some());
+    assert!(second.wall_s.unwrap() > 0.0);
+    assert_eq!(m.started, first.started);
+    assert_eq!(
+        m.config,
+        std::fs::read_to_string(run.join("config.toml")).unwrap()
+    );
+    assert_eq!(m.seeds.train, cfg.train.seed);
+    assert_eq!(first.worker_seeds, [cfg.train.seed]);
+    assert_eq!(m.seeds.workers, second.worker_seeds);
+    assert_ne!(
+        first.worker_seeds, second.worker_seeds,
+        "a resume draws fresh streams"
+    );
+    assert!(m.data.checksum.starts_with("files:"), "{}", m.data.checksum);
+    assert!(m.machine.cores >= 1);
+    // Evaluations of one checkpoint on one set, sampled and greedy, land in two files that
+    // the listing shows beside the run's checkpoints.
+    let dir_eps = episode_file(dir.path());
+    let mut set = nav_env::episodes::EpisodeSet::load(&dir_eps).unwrap();
+    set.episodes.truncate(8);
+    let short = dir.path().join("short.json");
+    set.save(&short).unwrap();
+    let (sampled, a) = evaluate_run(
+        &run,
+        data(),
+        Some(&short),
+        &EvalOverrides::default(),
+        &Silent,
+    )
+    .unwrap();
+    let greedy = EvalOverrides {
+        greedy: Some(true),
+        ..EvalOverrides::default()
+    };
+    let (g, b) = evaluate_run(&run, data(), Some(&short), &greedy, &Silent).unwrap();
+    assert_ne!(a, b);
+    assert_eq!(sampled.set_hash, g.set_hash);
+    assert_eq!(sampled.set_label, "short");
+    let name = a.file_name().unwrap().to_str().unwrap();
+    assert_eq!(
+        name,
+        format!(
+            "ep{:09}-set{}-sample-s{}.json",
+            last.state.episodes, sampled.set_hash, cfg.eval.seed
+        )
+    );
+    assert!(b.to_str().unwrap().ends_with("-greedy.json"));
+    let listing = trainer::eval::list_run(&run).unwrap();
+    assert!(
+        listing
+            .checkpoints
+            .iter()
+            .any(|c| c.latest && c.state == last.state)
+    );
+    let modes: Vec<_> = listing.results.iter().map(|r| r.mode.clone()).collect();
+    assert_eq!(
+        modes,
+        ["greedy".to_owned(), format!("sample-s{}", cfg.eval.seed)]
+    );
+    assert!(listing.results.iter().all(|r| r.summary.all.episodes == 8));
 }
 
 #[test]

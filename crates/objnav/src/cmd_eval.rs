@@ -8,7 +8,9 @@ use anyhow::Context as _;
 use nav_env::metrics::{PathMetric, Rates, RunStats, Summary};
 use scene_core::{RoomType, SceneId};
 use trainer::config::RunConfig;
-use trainer::eval::{Baseline, EvalOverrides, evaluate_baseline, evaluate_run};
+use trainer::eval::{
+    Baseline, EvalOverrides, RunListing, evaluate_baseline, evaluate_run, list_run,
+};
 
 use crate::data::Data;
 use crate::progress::Reporter;
@@ -91,10 +93,26 @@ pub(crate) struct Args {
     /// No progress bars.
     #[arg(long)]
     quiet: bool,
+    /// List what each run folder holds (checkpoints, evaluation results with their scores)
+    /// instead of evaluating.
+    #[arg(long)]
+    list: bool,
 }
 
 /// Runs `objnav eval`.
 pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
+    if args.list {
+        anyhow::ensure!(
+            !args.runs.is_empty(),
+            "--list needs at least one run folder"
+        );
+        let mut out = std::io::stdout().lock();
+        for run in &args.runs {
+            let listing = list_run(run).with_context(|| format!("listing {}", run.display()))?;
+            print_listing(&mut out, &listing)?;
+        }
+        return Ok(());
+    }
     let data = data.get()?;
     let policy: PolicyArg = args.policy.parse().map_err(anyhow::Error::msg)?;
     let overrides = EvalOverrides {
@@ -203,6 +221,74 @@ fn baseline_config(args: &Args) -> anyhow::Result<RunConfig> {
     }
     cfg.validate()?;
     Ok(cfg)
+}
+
+/// Prints a run folder's checkpoints and evaluation results as tables.
+fn print_listing(out: &mut impl std::io::Write, l: &RunListing) -> anyhow::Result<()> {
+    writeln!(out, "{}", l.run.display())?;
+    writeln!(out, "  checkpoints:")?;
+    if l.checkpoints.is_empty() {
+        writeln!(out, "    (none)")?;
+    }
+    for c in &l.checkpoints {
+        writeln!(
+            out,
+            "    {:<18} {:>10} episodes {:>12} steps{}",
+            c.name,
+            c.state.episodes,
+            c.state.frames,
+            if c.latest { "  (latest)" } else { "" }
+        )?;
+    }
+    writeln!(out, "  evaluations:")?;
+    if l.results.is_empty() {
+        writeln!(out, "    (none)")?;
+    } else {
+        writeln!(
+            out,
+            "    {:>10} {:<24} {:<8} {:<12} {:>8} {:>6} {:>6} {:>8} {:>6} {:>7}  file",
+            "checkpoint",
+            "episode set",
+            "hash",
+            "mode",
+            "episodes",
+            "SR %",
+            "SPL %",
+            "L≥5 eps",
+            "SR≥5",
+            "SPL≥5"
+        )?;
+    }
+    for r in &l.results {
+        let s = &r.summary;
+        let file = r.file.file_name().map_or_else(
+            || r.file.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        writeln!(
+            out,
+            "    {:>10} {:<24} {:<8} {:<12} {:>8} {:>6.1} {:>6.1} {:>8} {:>6.1} {:>7.1}  {}",
+            r.trained_episodes,
+            r.set_label,
+            if r.set_hash.is_empty() {
+                "-"
+            } else {
+                &r.set_hash
+            },
+            r.mode,
+            s.all.episodes,
+            100.0 * s.all.success,
+            100.0 * s.all.spl,
+            s.long.episodes,
+            100.0 * s.long.success,
+            100.0 * s.long.spl,
+            file
+        )?;
+    }
+    for (path, why) in &l.unreadable {
+        writeln!(out, "  unreadable: {}: {why}", path.display())?;
+    }
+    Ok(())
 }
 
 fn table(out: &mut impl std::io::Write, s: &Summary) -> anyhow::Result<()> {

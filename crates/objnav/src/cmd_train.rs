@@ -174,12 +174,20 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
             progress: args.quiet.then_some(false),
         };
         let progress = Reporter::new(args.quiet || !saved_progress(&out_dir));
-        trainer::train::resume_with(data.get()?, &out_dir, &overrides, &progress)
-            .with_context(|| format!("resuming {}", out_dir.display()))?
+        let data = data.get()?;
+        trainer::train::resume_with_provenance(
+            data,
+            &out_dir,
+            &overrides,
+            &provenance(data),
+            &progress,
+        )
+        .with_context(|| format!("resuming {}", out_dir.display()))?
     } else {
         let cfg = config(&args)?;
         let progress = Reporter::new(!cfg.train.progress);
-        trainer::train::train(&cfg, data.get()?, &out_dir, &progress)
+        let data = data.get()?;
+        trainer::train::train_with(&cfg, data, &out_dir, &provenance(data), &progress)
             .with_context(|| format!("training into {}", out_dir.display()))?
     };
     let mut out = std::io::stdout().lock();
@@ -195,6 +203,18 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
     )?;
     writeln!(out, "checkpoint: {}", report.checkpoint.display())?;
     Ok(())
+}
+
+/// The run manifest's provenance: the shipped data is named by its archive id (its cache
+/// folder is named so and was checked when unpacked); other data folders get the trainer's
+/// digest of their file list.
+fn provenance(data: &scene_core::DataDir) -> trainer::manifest::Provenance {
+    let id = ithor_data::archive_id();
+    let shipped = data.root().file_name().is_some_and(|n| n == id);
+    trainer::manifest::Provenance {
+        data_checksum: shipped.then(|| format!("ithor-data:{id}")),
+        command_line: std::env::args().collect(),
+    }
 }
 
 /// Whether the run in `out` was started with progress reports (`train.progress`); a folder

@@ -1,6 +1,11 @@
 //! Evaluation of trained models: a model as a [`Policy`] ([`ModelPolicy`]), and the scoring of
 //! a run folder's latest checkpoint (or of a baseline policy) on a fixed episode set with
 //! nav-env's protocol (docs/PROTOCOL.md §5).
+//!
+//! Results are written as `RUN/eval/<checkpoint>-set<hash>-<mode>.json` ([`result_name`]): one
+//! file per checkpoint, episode set (a hash of its episodes, [`set_hash`]) and policy mode
+//! (`sample-s<seed>` or `greedy`), so no evaluation overwrites another. [`list_run`] lists a
+//! run folder's checkpoints and results.
 
 use std::path::{Path, PathBuf};
 
@@ -18,9 +23,10 @@ use reward_shaping::AnyReward;
 use scene_core::{Action, DataDir, Progress};
 use serde::{Deserialize, Serialize};
 
-use crate::checkpoint;
+use crate::checkpoint::{self, TrainState};
 use crate::config::RunConfig;
 use crate::io::write_atomic;
+use crate::manifest::fnv1a64;
 use crate::setup::{load_scenes, reward_for};
 use crate::{Error, Result};
 
@@ -168,6 +174,17 @@ pub struct EvalReport {
     pub episodes: String,
     /// Whether actions were greedy.
     pub greedy: bool,
+    /// The seed of the sampled actions (absent when greedy, for the oracle, and in files of
+    /// older versions).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// The episode set's short label: its file's stem, e.g. `episodes-paper-test-1` (empty in
+    /// files of older versions).
+    #[serde(default)]
+    pub set_label: String,
+    /// [`set_hash`] of the episode set (empty in files of older versions).
+    #[serde(default)]
+    pub set_hash: String,
     /// The baseline policy evaluated instead of a checkpoint (absent for a trained model).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub policy: Option<Baseline>,
@@ -191,6 +208,44 @@ impl EvalReport {
             PathMetric::Metres => &self.summary_metres,
         }
     }
+
+    /// The policy mode: `greedy`, `sample-s<seed>` (`sample` when the file predates the seed),
+    /// or a baseline's name (`random-s<seed>`, `oracle`).
+    pub fn mode(&self) -> String {
+        let seeded = |name: &str| match self.seed {
+            Some(s) => format!("{name}-s{s}"),
+            None => name.to_owned(),
+        };
+        match self.policy {
+            Some(Baseline::Oracle) => "oracle".to_owned(),
+            Some(Baseline::Random) => seeded("random"),
+            None if self.greedy => "greedy".to_owned(),
+            None => seeded("sample"),
+        }
+    }
+}
+
+/// A short, stable hash of an episode set's content: the first 8 hex digits of the 64-bit
+/// FNV-1a of its episodes' JSON (the provenance fields do not count, so the same episodes saved
+/// twice hash alike).
+pub fn set_hash(set: &EpisodeSet) -> String {
+    let json = serde_json::to_vec(&set.episodes).expect("episodes serialise");
+    format!("{:016x}", fnv1a64(&json))[..8].to_owned()
+}
+
+/// The default name (without `.json`) of an evaluation result: the checkpoint (its folder name
+/// without the dash, `ep000008003`), the episode set's hash and the policy mode:
+/// `ep000008003-set1a2b3c4d-sample-s1` or `ep000008003-set1a2b3c4d-greedy`.
+pub fn result_name(checkpoint_dir: &str, set_hash: &str, greedy: bool, seed: u64) -> String {
+    let ckpt = checkpoint_dir
+        .strip_prefix("ep-")
+        .map_or_else(|| checkpoint_dir.to_owned(), |rest| format!("ep{rest}"));
+    let mode = if greedy {
+        "greedy".to_owned()
+    } else {
+        format!("sample-s{seed}")
+    };
+    format!("{ckpt}-set{set_hash}-{mode}")
 }
 
 /// The baseline policies `objnav eval --policy` offers besides a trained model.
@@ -249,16 +304,21 @@ fn with_overrides(mut cfg: RunConfig, overrides: &EvalOverrides) -> Result<RunCo
 
 /// The episode set to evaluate on: `file`, else the configuration's `eval.episodes`, else a set
 /// generated from the configuration (saved as `save_dir/episodes-….json` when `save_dir` is
-/// given). Returns the set and its label for the report.
+/// given). Returns the set, its label for the report (a path) and its short label (a file
+/// stem).
 fn episode_set(
     cfg: &RunConfig,
     data: &DataDir,
     file: Option<&Path>,
     save_dir: Option<&Path>,
     progress: &dyn Progress,
-) -> Result<(EpisodeSet, String)> {
-    let (set, label) = match file.or(cfg.eval.episodes.as_deref()) {
-        Some(p) => (EpisodeSet::load(p)?, p.display().to_string()),
+) -> Result<(EpisodeSet, String, String)> {
+    let stem = |p: &Path| {
+        p.file_stem()
+            .map_or_else(String::new, |s| s.to_string_lossy().into_owned())
+    };
+    let (set, label, short) = match file.or(cfg.eval.episodes.as_deref()) {
+        Some(p) => (EpisodeSet::load(p)?, p.display().to_string(), stem(p)),
         None => {
             let scenes = load_scenes(cfg, data, &cfg.scenes.eval_scenes(), progress)?;
             let targets = |room| cfg.scenes.targets.targets(room);
@@ -274,20 +334,21 @@ fn episode_set(
                 "episodes-{}-{}-{}.json",
                 cfg.scenes.split, cfg.scenes.eval_part, cfg.eval.episode_seed
             );
+            let short = stem(Path::new(&name));
             match save_dir {
                 Some(dir) => {
                     let path = dir.join(name);
                     set.save(&path)?;
-                    (set, path.display().to_string())
+                    (set, path.display().to_string(), short)
                 }
-                None => (set, format!("generated ({name})")),
+                None => (set, format!("generated ({name})"), short),
             }
         }
     };
     if set.episodes.is_empty() {
         return Err(nav_env::Error::Episodes(format!("{label}: the episode set is empty")).into());
     }
-    Ok((set, label))
+    Ok((set, label, short))
 }
 
 /// The scenes `episodes` play in, loaded as `cfg` says.
@@ -304,7 +365,8 @@ fn scenes_of(
 }
 
 /// Evaluates the latest checkpoint of run `run` on `episodes_file` (or on the run's generated
-/// evaluation set) and writes `run/eval/<name>.json`.
+/// evaluation set) and writes `run/eval/<name>.json`: [`result_name`] of the checkpoint, the
+/// set and the policy mode, unless `overrides.name` names it.
 ///
 /// # Errors
 /// [`Error::NotARun`] when `run` holds no run; checkpoint, data and episode errors (an empty
@@ -325,7 +387,8 @@ pub fn evaluate_run(
     let encoder = Encoder::for_config(priors, &model.config());
     let reward = reward_for(&cfg, data)?;
     let eval_dir = run.join("eval");
-    let (set, label) = episode_set(&cfg, data, episodes_file, Some(&eval_dir), progress)?;
+    let (set, label, set_label) =
+        episode_set(&cfg, data, episodes_file, Some(&eval_dir), progress)?;
     let scenes = scenes_of(&cfg, data, &set.episodes, progress)?;
     let opts = EvalOptions {
         greedy: cfg.eval.greedy,
@@ -342,22 +405,30 @@ pub fn evaluate_run(
         &opts,
         progress,
     )?;
+    let hash = set_hash(&set);
     let report = EvalReport {
         run: run.to_owned(),
         checkpoint: found.dir.clone(),
         trained_episodes: found.state.episodes,
         episodes: label,
         greedy: cfg.eval.greedy,
+        seed: (!cfg.eval.greedy).then_some(cfg.eval.seed),
+        set_label: set_label.clone(),
+        set_hash: hash.clone(),
         policy: None,
         metric: cfg.eval.path_metric,
         summary: Summary::of(&results, PathMetric::Actions),
         summary_metres: Summary::of(&results, PathMetric::Metres),
         results,
     };
+    let ckpt_name = found
+        .dir
+        .file_name()
+        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
     let name = overrides
         .name
         .clone()
-        .unwrap_or_else(|| format!("eval-ep{:09}", found.state.episodes));
+        .unwrap_or_else(|| result_name(&ckpt_name, &hash, cfg.eval.greedy, cfg.eval.seed));
     let out = eval_dir.join(format!("{name}.json"));
     write_atomic(
         &out,
@@ -383,7 +454,7 @@ pub fn evaluate_baseline(
 ) -> Result<EvalReport> {
     let cfg = with_overrides(cfg.clone(), overrides)?;
     let reward = reward_for(&cfg, data)?;
-    let (set, label) = episode_set(&cfg, data, episodes_file, None, progress)?;
+    let (set, label, set_label) = episode_set(&cfg, data, episodes_file, None, progress)?;
     let scenes = scenes_of(&cfg, data, &set.episodes, progress)?;
     let opts = PlayOptions {
         envs: cfg.eval.envs,
@@ -409,6 +480,9 @@ pub fn evaluate_baseline(
         trained_episodes: 0,
         episodes: label,
         greedy: false,
+        seed: (baseline == Baseline::Random).then_some(cfg.eval.seed),
+        set_hash: set_hash(&set),
+        set_label,
         policy: Some(baseline),
         metric: cfg.eval.path_metric,
         summary: Summary::of(&results, PathMetric::Actions),
@@ -430,4 +504,287 @@ pub struct EvalOverrides {
     pub path_metric: Option<PathMetric>,
     /// Name of the result file (without `.json`).
     pub name: Option<String>,
+}
+
+/// What a run folder holds: its checkpoints and its evaluation results ([`list_run`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunListing {
+    /// The run folder.
+    pub run: PathBuf,
+    /// Its checkpoints, oldest first.
+    pub checkpoints: Vec<CheckpointEntry>,
+    /// Its evaluation results, by file name.
+    pub results: Vec<ResultEntry>,
+    /// Files under `checkpoints/` or `eval/` that could not be read, with the reason.
+    pub unreadable: Vec<(PathBuf, String)>,
+}
+
+/// One checkpoint of a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckpointEntry {
+    /// Its folder name, `ep-000008003`.
+    pub name: String,
+    /// Its counters.
+    pub state: TrainState,
+    /// Whether `latest.json` names it.
+    pub latest: bool,
+}
+
+/// One evaluation result of a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResultEntry {
+    /// The result file.
+    pub file: PathBuf,
+    /// Episodes trained at the checkpoint evaluated.
+    pub trained_episodes: u64,
+    /// The episode set's short label (its file stem; for files of older versions, the stem of
+    /// the recorded episode set).
+    pub set_label: String,
+    /// The episode set's [`set_hash`] (empty for files of older versions).
+    pub set_hash: String,
+    /// The policy mode ([`EvalReport::mode`]).
+    pub mode: String,
+    /// The headline scores ([`EvalReport::headline`]).
+    pub summary: Summary,
+}
+
+/// Lists the checkpoints and evaluation results of run folder `run` (episode sets saved in
+/// `eval/` are skipped; files that are neither are listed as unreadable).
+///
+/// # Errors
+/// [`Error::NotARun`] when `run` has no `config.toml`; [`Error::Io`] when a folder cannot be
+/// listed.
+pub fn list_run(run: &Path) -> Result<RunListing> {
+    if !run.join("config.toml").is_file() {
+        return Err(Error::NotARun(run.to_owned()));
+    }
+    let mut listing = RunListing {
+        run: run.to_owned(),
+        checkpoints: Vec::new(),
+        results: Vec::new(),
+        unreadable: Vec::new(),
+    };
+    let latest = checkpoint::latest(run).ok().flatten().map(|f| f.dir);
+    for dir in sorted_entries(&run.join("checkpoints"))? {
+        let name = dir
+            .file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+        if !dir.is_dir() || name.starts_with('.') {
+            continue;
+        }
+        let path = dir.join("state.json");
+        let state = std::fs::read_to_string(&path)
+            .map_err(|e| e.to_string())
+            .and_then(|t| serde_json::from_str::<TrainState>(&t).map_err(|e| e.to_string()));
+        match state {
+            Ok(state) => listing.checkpoints.push(CheckpointEntry {
+                latest: latest.as_deref() == Some(dir.as_path()),
+                name,
+                state,
+            }),
+            Err(e) => listing.unreadable.push((path, e)),
+        }
+    }
+    listing
+        .checkpoints
+        .sort_by(|a, b| (a.state.episodes, &a.name).cmp(&(b.state.episodes, &b.name)));
+    for file in sorted_entries(&run.join("eval"))? {
+        if file.extension().is_none_or(|e| e != "json") || !file.is_file() {
+            continue;
+        }
+        let text = match std::fs::read_to_string(&file) {
+            Ok(t) => t,
+            Err(e) => {
+                listing.unreadable.push((file, e.to_string()));
+                continue;
+            }
+        };
+        match serde_json::from_str::<EvalReport>(&text) {
+            Ok(r) => {
+                let set_label = if r.set_label.is_empty() {
+                    Path::new(r.episodes.trim_end_matches(')'))
+                        .file_stem()
+                        .map_or_else(String::new, |s| s.to_string_lossy().into_owned())
+                } else {
+                    r.set_label.clone()
+                };
+                listing.results.push(ResultEntry {
+                    trained_episodes: r.trained_episodes,
+                    set_label,
+                    set_hash: r.set_hash.clone(),
+                    mode: r.mode(),
+                    summary: r.headline().clone(),
+                    file,
+                });
+            }
+            Err(e) => {
+                if EpisodeSet::load(&file).is_err() {
+                    listing.unreadable.push((file, e.to_string()));
+                }
+            }
+        }
+    }
+    Ok(listing)
+}
+
+/// The entries of `dir` sorted by name; none when it does not exist.
+fn sorted_entries(dir: &Path) -> Result<Vec<PathBuf>> {
+    let entries = match std::fs::read_dir(dir) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(Error::io(dir)(e)),
+    };
+    let mut paths = entries
+        .map(|e| e.map(|e| e.path()))
+        .collect::<std::io::Result<Vec<_>>>()
+        .map_err(Error::io(dir))?;
+    paths.sort();
+    Ok(paths)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn report(greedy: bool, seed: Option<u64>, set_label: &str, hash: &str) -> EvalReport {
+        EvalReport {
+            run: PathBuf::from("run"),
+            checkpoint: PathBuf::from("run/checkpoints/ep-000000008"),
+            trained_episodes: 8,
+            episodes: "eps.json".into(),
+            greedy,
+            seed,
+            set_label: set_label.into(),
+            set_hash: hash.into(),
+            policy: None,
+            metric: PathMetric::Actions,
+            summary: Summary::of(&[], PathMetric::Actions),
+            summary_metres: Summary::of(&[], PathMetric::Metres),
+            results: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn result_names_differ_by_checkpoint_set_and_mode() {
+        assert_eq!(
+            result_name("ep-000008003", "1a2b3c4d", false, 1),
+            "ep000008003-set1a2b3c4d-sample-s1"
+        );
+        assert_eq!(
+            result_name("ep-000008003", "1a2b3c4d", true, 1),
+            "ep000008003-set1a2b3c4d-greedy"
+        );
+        assert_eq!(
+            result_name("ep-000008003-001", "1a2b3c4d", false, 2),
+            "ep000008003-001-set1a2b3c4d-sample-s2"
+        );
+        let names = [
+            result_name("ep-000008003", "00000000", false, 1),
+            result_name("ep-000008003", "11111111", false, 1),
+            result_name("ep-000008003", "00000000", true, 1),
+            result_name("ep-000008003", "00000000", false, 2),
+            result_name("ep-000009000", "00000000", false, 1),
+        ];
+        let unique: std::collections::BTreeSet<_> = names.iter().collect();
+        assert_eq!(unique.len(), names.len());
+    }
+
+    #[test]
+    fn the_set_hash_follows_the_episodes_only() {
+        let text = r#"{"format": "objnav-episodes", "version": 1, "episodes": [{"scene": "FloorPlan405",
+            "start": {"x": 0.0, "z": 0.25, "rotation": 90, "horizon": 0}, "target": "Towel"}]}"#;
+        let mut set: EpisodeSet = serde_json::from_str(text).unwrap();
+        let h = set_hash(&set);
+        assert_eq!(h.len(), 8);
+        assert!(h.chars().all(|c| c.is_ascii_hexdigit()));
+        set.seed = Some(9);
+        assert_eq!(set_hash(&set), h, "provenance does not count");
+        set.episodes.push(set.episodes[0].clone());
+        assert_ne!(set_hash(&set), h);
+    }
+
+    #[test]
+    fn modes_name_the_policy() {
+        assert_eq!(report(false, Some(1), "", "").mode(), "sample-s1");
+        assert_eq!(report(true, None, "", "").mode(), "greedy");
+        assert_eq!(report(false, None, "", "").mode(), "sample");
+        let mut r = report(false, Some(3), "", "");
+        r.policy = Some(Baseline::Random);
+        assert_eq!(r.mode(), "random-s3");
+    }
+
+    #[test]
+    fn old_reports_read_with_defaults() {
+        let mut v = serde_json::to_value(report(false, Some(1), "x", "y")).unwrap();
+        let o = v.as_object_mut().unwrap();
+        o.remove("seed");
+        o.remove("set_label");
+        o.remove("set_hash");
+        let r: EvalReport = serde_json::from_value(v).unwrap();
+        assert_eq!(
+            (r.seed, r.set_label.as_str(), r.set_hash.as_str()),
+            (None, "", "")
+        );
+    }
+
+    #[test]
+    fn a_run_listing_shows_checkpoints_and_results() {
+        let dir = tempfile::tempdir().unwrap();
+        let run = dir.path();
+        assert!(matches!(list_run(run), Err(Error::NotARun(_))));
+        std::fs::write(run.join("config.toml"), RunConfig::default().to_toml()).unwrap();
+        let empty = list_run(run).unwrap();
+        assert!(empty.checkpoints.is_empty() && empty.results.is_empty());
+        let ckpts = run.join("checkpoints");
+        for (name, episodes) in [("ep-000000004", 4), ("ep-000000008", 8)] {
+            std::fs::create_dir_all(ckpts.join(name)).unwrap();
+            let state = TrainState {
+                episodes,
+                ..TrainState::default()
+            };
+            std::fs::write(
+                ckpts.join(name).join("state.json"),
+                serde_json::to_string(&state).unwrap(),
+            )
+            .unwrap();
+        }
+        std::fs::create_dir_all(ckpts.join(".ep-000000012.tmp")).unwrap();
+        let latest = serde_json::json!({"dir": "ep-000000008", "state": TrainState { episodes: 8, ..TrainState::default() }});
+        std::fs::write(ckpts.join("latest.json"), latest.to_string()).unwrap();
+        let eval = run.join("eval");
+        std::fs::create_dir_all(&eval).unwrap();
+        let put = |name: &str, r: &EvalReport| {
+            std::fs::write(eval.join(name), serde_json::to_string(r).unwrap()).unwrap();
+        };
+        put(
+            "ep000000008-setaaaaaaaa-greedy.json",
+            &report(true, None, "eps", "aaaaaaaa"),
+        );
+        put(
+            "ep000000008-setaaaaaaaa-sample-s1.json",
+            &report(false, Some(1), "eps", "aaaaaaaa"),
+        );
+        // A result of an older version: no set hash, label or seed.
+        put("eval-ep000000008.json", &report(false, None, "", ""));
+        // An episode set and a stray file.
+        std::fs::write(eval.join("episodes-paper-test-1.json"), "[]").unwrap();
+        std::fs::write(eval.join("notes.json"), "{").unwrap();
+        let l = list_run(run).unwrap();
+        let names: Vec<_> = l.checkpoints.iter().map(|c| c.name.as_str()).collect();
+        assert_eq!(names, ["ep-000000004", "ep-000000008"]);
+        assert_eq!(
+            l.checkpoints.iter().map(|c| c.latest).collect::<Vec<_>>(),
+            [false, true]
+        );
+        let modes: Vec<_> = l.results.iter().map(|r| r.mode.as_str()).collect();
+        assert_eq!(modes, ["greedy", "sample-s1", "sample"]);
+        assert_eq!(l.results[0].set_hash, "aaaaaaaa");
+        assert_eq!(
+            l.results[2].set_label, "eps",
+            "from the recorded episode file"
+        );
+        assert!(l.results.iter().all(|r| r.trained_episodes == 8));
+        assert_eq!(l.unreadable.len(), 1);
+        assert!(l.unreadable[0].0.ends_with("notes.json"));
+    }
 }

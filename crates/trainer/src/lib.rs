@@ -9,6 +9,8 @@
 //!   progress reported through [`scene_core::Progress`].
 //! - [`rollout`], [`grads`]: GAE returns and advantages, global-norm clipping.
 //! - [`checkpoint`]: run checkpoints (model, optimiser, counters).
+//! - [`manifest`]: the run manifest (version, revision, configuration, command line, seeds,
+//!   data, machine, one session per invocation).
 //! - [`eval`]: a trained model as a [`nav_env::Policy`] ([`eval::ModelPolicy`]), and the
 //!   evaluation of a run folder's latest checkpoint.
 //!
@@ -28,6 +30,7 @@ mod error;
 pub mod eval;
 pub mod grads;
 pub use nav_env::io;
+pub mod manifest;
 pub mod rollout;
 pub mod setup;
 pub mod train;

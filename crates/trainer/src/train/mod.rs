@@ -9,8 +9,8 @@
 //! gathers episode and update records, reports progress, writes the JSONL log and the
 //! checkpoints.
 //!
-//! - [`worker`]: one worker's loop over its lockstep [`nav_env::VecEnv`];
-//! - [`monitor`]: the log ([`LogLine`]), progress and periodic checkpoints.
+//! - `worker`: one worker's loop over its lockstep [`nav_env::VecEnv`];
+//! - `monitor`: the log ([`LogLine`]), progress and periodic checkpoints.
 
 mod monitor;
 #[cfg(test)]
@@ -35,6 +35,7 @@ use serde::{Deserialize, Serialize};
 use crate::checkpoint::{self, TrainState};
 use crate::config::RunConfig;
 use crate::io::{read_if_exists, remove_if_exists, write_atomic};
+use crate::manifest::{MANIFEST_FILE, Manifest, Provenance, SessionStart};
 use crate::setup::{load_scenes, reward_for};
 use crate::{Error, Result};
 
@@ -104,7 +105,10 @@ pub(crate) struct Ctx<'a> {
 }
 
 /// Trains a model as `cfg` says, writing the run into `out`: `config.toml` (resolved),
-/// `train.jsonl`, `checkpoints/`.
+/// `manifest.json`, `train.jsonl`, `checkpoints/`.
+///
+/// The manifest records this process's command line and a digest of the data folder's file
+/// list; [`train_with`] takes them from the caller.
 ///
 /// # Errors
 /// Configuration, data, preparation and I/O errors (also when `out` already holds a run: use
@@ -116,6 +120,21 @@ pub fn train(
     out: &Path,
     progress: &dyn Progress,
 ) -> Result<TrainReport> {
+    train_with(cfg, data, out, &Provenance::default(), progress)
+}
+
+/// [`train`], with the data's identifier and the command line for the run manifest
+/// ([`crate::manifest`]) given by the caller.
+///
+/// # Errors
+/// As [`train`].
+pub fn train_with(
+    cfg: &RunConfig,
+    data: &DataDir,
+    out: &Path,
+    provenance: &Provenance,
+    progress: &dyn Progress,
+) -> Result<TrainReport> {
     cfg.validate()?;
     if checkpoint::latest(out)?.is_some() {
         return Err(Error::Config(format!(
@@ -123,7 +142,7 @@ pub fn train(
             out.display()
         )));
     }
-    run(cfg.clone(), None, data, out, progress)
+    run(cfg.clone(), None, data, out, provenance, progress)
 }
 
 /// Continues the run in `out` from its last checkpoint, with its saved configuration; a
@@ -173,6 +192,21 @@ pub fn resume_with(
     o: &ResumeOverrides,
     progress: &dyn Progress,
 ) -> Result<TrainReport> {
+    resume_with_provenance(data, out, o, &Provenance::default(), progress)
+}
+
+/// [`resume_with`], with the data's identifier and the command line for the run manifest
+/// given by the caller; the session is appended to the run's `manifest.json`.
+///
+/// # Errors
+/// As [`resume_with`].
+pub fn resume_with_provenance(
+    data: &DataDir,
+    out: &Path,
+    o: &ResumeOverrides,
+    provenance: &Provenance,
+    progress: &dyn Progress,
+) -> Result<TrainReport> {
     let mut cfg = RunConfig::load_run(out)?;
     if let Some(n) = o.episodes {
         cfg.train.episodes = cfg.train.episodes.max(n);
@@ -193,7 +227,7 @@ pub fn resume_with(
             out.display()
         ))
     })?;
-    run(cfg, Some(state), data, out, progress)
+    run(cfg, Some(state), data, out, provenance, progress)
 }
 
 /// The seed of worker `rank`'s streams (episodes, dropout, actions): `seed + rank` as the
@@ -227,17 +261,80 @@ fn trim_log(path: &Path, episodes: u64) -> Result<()> {
     Ok(())
 }
 
+/// The run's manifest at the start of a session: the saved one for a resume (a manifest that
+/// cannot be read is set aside as `manifest.json.unreadable`), a new one for a fresh run.
+fn open_manifest(out: &Path, resume: bool) -> Result<Manifest> {
+    if !resume {
+        return Ok(Manifest::default());
+    }
+    match Manifest::load(out) {
+        Ok(m) => Ok(m.unwrap_or_default()),
+        Err(Error::Config(_)) => {
+            let path = out.join(MANIFEST_FILE);
+            let aside = out.join(format!("{MANIFEST_FILE}.unreadable"));
+            std::fs::rename(&path, &aside).map_err(Error::io(&path))?;
+            Ok(Manifest::default())
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// One session of a run: opens it in the manifest, trains, and closes it (with the error that
+/// stopped it, if any). A killed process leaves the session open.
 fn run(
     cfg: RunConfig,
     state: Option<checkpoint::Found>,
     data: &DataDir,
     out: &Path,
+    provenance: &Provenance,
     progress_to: &dyn Progress,
 ) -> Result<TrainReport> {
     let started = Instant::now();
     let resume = state.is_some();
     std::fs::create_dir_all(out).map_err(Error::io(out))?;
     write_atomic(&out.join("config.toml"), cfg.to_toml().as_bytes())?;
+    let from = state.as_ref().map_or(0, |s| s.state.episodes);
+    // As `run_session` counts them: this invocation's resume included.
+    let resumes = state.as_ref().map_or(0, |s| s.state.resumes) + u64::from(resume);
+    let mut manifest = open_manifest(out, resume)?;
+    manifest.begin(SessionStart {
+        cfg: &cfg,
+        data_root: data.root(),
+        provenance,
+        worker_seeds: (0..cfg.workers())
+            .map(|rank| worker_seed(cfg.train.seed, rank, resumes))
+            .collect(),
+        episodes_from: from,
+        resumed: resume,
+    });
+    manifest.save(out)?;
+    let outcome = run_session(cfg, state, data, out, started, progress_to);
+    let (to, error) = match &outcome {
+        Ok(r) => (r.episodes, None),
+        Err(e) => {
+            let to = checkpoint::latest(out)
+                .ok()
+                .flatten()
+                .map_or(from, |f| f.state.episodes);
+            (to, Some(e.to_string()))
+        }
+    };
+    manifest.end(started.elapsed().as_secs_f64(), to, error);
+    let saved = manifest.save(out);
+    let report = outcome?;
+    saved?;
+    Ok(report)
+}
+
+fn run_session(
+    cfg: RunConfig,
+    state: Option<checkpoint::Found>,
+    data: &DataDir,
+    out: &Path,
+    started: Instant,
+    progress_to: &dyn Progress,
+) -> Result<TrainReport> {
+    let resume = state.is_some();
     let priors = Arc::new(Priors::load(data)?);
     let reward = reward_for(&cfg, data)?;
     let scenes = load_scenes(&cfg, data, &cfg.scenes.train_scenes(), progress_to)?;
