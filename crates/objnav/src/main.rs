@@ -7,6 +7,7 @@
 //! objnav prepare --resolution 128                 render and store every state
 //! objnav train --model mjolnir-o --reward depth --out runs/x
 //! objnav eval runs/x                               SR, SPL, L>=5 on the test episodes
+//! objnav plot runs/x-seed1 runs/x-seed2 --out fig  learning curves, PNG and SVG
 //! ```
 //!
 //! Every command reads the iTHOR data shipped with objnav, or the folder `--data-dir` or
@@ -28,6 +29,7 @@ use crate::data::Data;
 mod cmd_episode;
 mod cmd_episodes;
 mod cmd_eval;
+mod cmd_plot;
 mod cmd_prepare;
 mod cmd_render;
 mod cmd_train;
@@ -78,6 +80,8 @@ enum Command {
     Episodes(cmd_episodes::Args),
     /// Draw one evaluated episode from above: path, target, paying parents, reward per step.
     Episode(cmd_episode::Args),
+    /// Draw learning curves of training runs (PNG and SVG), seeds grouped as mean and band.
+    Plot(cmd_plot::Args),
 }
 
 #[derive(Subcommand)]
@@ -153,6 +157,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Eval(args) => cmd_eval::run(args, &data),
         Command::Episodes(args) => cmd_episodes::run(args, &data),
         Command::Episode(args) => cmd_episode::run(args, &data),
+        Command::Plot(args) => cmd_plot::run(args),
         Command::Scene {
             command: SceneCommand::Show { scene, png, pose },
         } => {
