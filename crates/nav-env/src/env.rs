@@ -10,10 +10,12 @@ use perception::Observation;
 use reward_shaping::{
     AnyMemory, AnyReward, Privileged, Reward, RewardTerms, Sighting, StepContext,
 };
-use scene_core::{Action, AgentState, Distances, ObjectType, RoomType, StateId, geodesic_metres};
+use std::sync::Arc;
+
+use scene_core::{Action, AgentState, Distances, ObjectType, RoomType, StateId};
 
 use crate::metrics::{EpisodeResult, Trajectory, TrajectoryStep};
-use crate::scenes::SceneSet;
+use crate::scenes::{GoalPaths, SceneSet};
 
 /// Step limits: training 30 (`--max-episode-length`), evaluation 100, 200 in living rooms
 /// (docs/PROTOCOL.md §1.4). Every action counts, Done and failed moves included.
@@ -72,10 +74,8 @@ pub struct NavEnv {
     max_steps: u32,
     done: bool,
     success: bool,
-    distances: Distances,
+    goal: Arc<GoalPaths>,
     optimal: Option<u32>,
-    /// Geodesic metres to the goal per grid point, when needed.
-    geodesic: Option<Vec<f32>>,
     optimal_m: Option<f32>,
     travelled_m: f32,
     reward_total: f32,
@@ -109,9 +109,11 @@ impl NavEnv {
             max_steps: 0,
             done: true,
             success: false,
-            distances: g.distances_to([]),
+            goal: Arc::new(GoalPaths {
+                actions: g.distances_to([]),
+                metres: Vec::new(),
+            }),
             optimal: None,
-            geodesic: None,
             optimal_m: None,
             travelled_m: 0.0,
             reward_total: 0.0,
@@ -168,25 +170,14 @@ impl NavEnv {
         self.max_steps = max_steps;
         self.done = false;
         self.success = false;
-        self.distances = task.distances(target);
-        self.optimal = self.distances.episode_len(self.state);
-        // Geodesic metres to the goal (a Dijkstra over a few hundred points, once per episode):
-        // for SPL in metres and the privileged rewards.
-        self.geodesic = Some({
-            let mut points: Vec<usize> = task
-                .goal_states(target)
-                .iter()
-                .map(|s| task.graph.point_of(*s))
-                .collect();
-            points.sort_unstable();
-            points.dedup();
-            let cfg = set.scenes[scene].config().nav.clone();
-            geodesic_metres(task.graph.grid(), &cfg, &points)
-        });
-        self.optimal_m = self.geodesic.as_ref().and_then(|g| {
-            let d = g[task.graph.point_of(self.state)];
+        // Shortest paths in actions and geodesic metres (for SPL in metres and the privileged
+        // rewards), computed once per (scene, target) by the set.
+        self.goal = set.goal_paths(scene, target);
+        self.optimal = self.goal.actions.episode_len(self.state);
+        self.optimal_m = {
+            let d = self.goal.metres[task.graph.point_of(self.state)];
             d.is_finite().then_some(d)
-        });
+        };
         self.travelled_m = 0.0;
         self.reward_total = 0.0;
         self.terms_total = RewardTerms::ZERO;
@@ -222,7 +213,7 @@ impl NavEnv {
 
     /// Shortest paths to the episode's goal states (what the oracle policy follows).
     pub fn distances(&self) -> &Distances {
-        &self.distances
+        &self.goal.actions
     }
 
     /// The episode's step limit.
@@ -275,8 +266,8 @@ impl NavEnv {
                 box_area: d.box_area_fraction(res, res),
                 mean_box_depth: d.box_depth,
             }));
-        let privileged = self.geodesic.as_ref().map(|g| Privileged {
-            geodesic: g[graph.point_of(self.state)],
+        let privileged = Some(Privileged {
+            geodesic: self.goal.metres[graph.point_of(self.state)],
             moved,
         });
         let ctx = StepContext {

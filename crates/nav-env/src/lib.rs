@@ -58,7 +58,7 @@ pub use env::{NavEnv, StepLimits, StepOutcome};
 pub use error::{Error, Result};
 pub use eval::{PlayOptions, play};
 pub use policy::{OraclePolicy, Policy, RandomPolicy};
-pub use scenes::SceneSet;
+pub use scenes::{GoalPaths, SceneSet};
 pub use vec_env::{
     EpisodeList, EpisodeSource, EpisodeStart, Finished, Sampled, Transitions, VecEnv,
 };

@@ -2,14 +2,25 @@
 //! task's view of each scene (state graph, goal states per target type), aligned by index.
 
 use std::path::Path;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use perception::vocab::Vocabulary;
 use perception::{PerceptionConfig, PreparedScene, Provenance};
-use scene_core::{DataDir, Progress, SceneId, StateId};
+use scene_core::{
+    DataDir, Distances, NUM_OBJECT_TYPES, ObjectType, Progress, SceneId, StateId, geodesic_metres,
+};
 
 use crate::episodes::{Episode, SceneTask};
 use crate::{Error, Result};
+
+/// Shortest paths to one (scene, target type)'s goal states.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GoalPaths {
+    /// Actions from every state (the BFS of the state graph; SPL's `L`).
+    pub actions: Distances,
+    /// Geodesic metres from every grid point (infinite where no goal is reachable).
+    pub metres: Vec<f32>,
+}
 
 /// The scenes an environment can be placed in: prepared observations and task views, aligned
 /// by index.
@@ -17,6 +28,9 @@ use crate::{Error, Result};
 pub struct SceneSet {
     pub(crate) scenes: Vec<Arc<PreparedScene>>,
     pub(crate) tasks: Vec<SceneTask>,
+    /// Shortest paths to each (scene, target type)'s goal states, computed on first use: an
+    /// episode reset is then a lookup instead of a BFS and a Dijkstra.
+    goals: Vec<Vec<OnceLock<Arc<GoalPaths>>>>,
 }
 
 impl SceneSet {
@@ -43,7 +57,14 @@ impl SceneSet {
             });
             tasks.push(SceneTask::new(id, Arc::new(p.graph().clone()), visibility));
         }
-        Ok(SceneSet { scenes, tasks })
+        let goals = (0..scenes.len())
+            .map(|_| (0..NUM_OBJECT_TYPES).map(|_| OnceLock::new()).collect())
+            .collect();
+        Ok(SceneSet {
+            scenes,
+            tasks,
+            goals,
+        })
     }
 
     /// Loads (or prepares, on first use) `scenes` with perception settings `cfg`, keeping the
@@ -81,6 +102,29 @@ impl SceneSet {
         }
         progress.finish();
         SceneSet::new(prepared)
+    }
+
+    /// Shortest paths from every state of scene `scene` to the states where an instance of
+    /// `target` is visible: in actions (BFS over the state graph) and in metres (geodesic over
+    /// the grid). Computed once per (scene, target) and shared by every environment.
+    pub fn goal_paths(&self, scene: usize, target: ObjectType) -> Arc<GoalPaths> {
+        self.goals[scene][target.index()]
+            .get_or_init(|| {
+                let task = &self.tasks[scene];
+                let mut points: Vec<usize> = task
+                    .goal_states(target)
+                    .iter()
+                    .map(|s| task.graph.point_of(*s))
+                    .collect();
+                points.sort_unstable();
+                points.dedup();
+                let cfg = &self.scenes[scene].config().nav;
+                Arc::new(GoalPaths {
+                    actions: task.distances(target),
+                    metres: geodesic_metres(task.graph.grid(), cfg, &points),
+                })
+            })
+            .clone()
     }
 
     /// The task views, by scene index.
