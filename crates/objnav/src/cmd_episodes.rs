@@ -4,7 +4,6 @@
 use std::io::Write as _;
 use std::path::PathBuf;
 
-use anyhow::Context as _;
 use nav_env::episodes::generate;
 use reward_shaping::TargetSet;
 use scene_core::{SceneId, Split, SplitPart};
@@ -18,10 +17,10 @@ use crate::progress::Reporter;
 #[derive(Debug, clap::Args)]
 pub(crate) struct Args {
     /// The split.
-    #[arg(long, default_value = "paper")]
+    #[arg(long, default_value = "paper", value_parser = crate::values::split())]
     split: Split,
     /// The part of the split: train, val or test.
-    #[arg(long, default_value = "test")]
+    #[arg(long, default_value = "test", value_parser = crate::values::part())]
     part: SplitPart,
     /// Only these scenes (they must belong to the part).
     #[arg(long, num_args = 1..)]
@@ -32,9 +31,9 @@ pub(crate) struct Args {
     /// Seed.
     #[arg(long, default_value_t = 10)]
     seed: u64,
-    /// Target set: paper or savn.
-    #[arg(long, default_value = "paper")]
-    targets: String,
+    /// Target set.
+    #[arg(long, default_value = "paper", value_parser = crate::values::named::<TargetSet>(TargetSet::ALL.map(TargetSet::name)))]
+    targets: TargetSet,
     /// Frame resolution used to decide visibility (as in the runs that will be evaluated).
     #[arg(long, default_value_t = 300)]
     resolution: u32,
@@ -53,8 +52,7 @@ pub(crate) struct Args {
 pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
     let data = data.get()?;
     anyhow::ensure!(args.per_room > 0, "--per-room must be at least 1");
-    let targets: TargetSet = serde_json::from_value(serde_json::json!(args.targets))
-        .with_context(|| format!("--targets {} (expected paper or savn)", args.targets))?;
+    let targets = args.targets;
     let scenes: Vec<SceneId> = if args.scenes.is_empty() {
         args.split.scenes(args.part, None)
     } else {

@@ -36,6 +36,7 @@ mod cmd_train;
 mod data;
 mod map;
 mod progress;
+mod values;
 
 #[derive(Parser)]
 #[command(
@@ -56,8 +57,8 @@ struct Cli {
 enum Command {
     /// List the scenes with room type, split part, objects, reachable points and states.
     Scenes {
-        /// The split whose parts to show: paper, savn or ithor.
-        #[arg(long, default_value = "paper")]
+        /// The split whose parts to show.
+        #[arg(long, default_value = "paper", value_parser = values::split())]
         split: Split,
         /// Print JSON instead of a table.
         #[arg(long)]
@@ -78,6 +79,11 @@ enum Command {
     Eval(cmd_eval::Args),
     /// Write a fixed, seeded episode file.
     Episodes(cmd_episodes::Args),
+    /// Print a shell completion script (e.g. `objnav completions bash > /etc/bash_completion.d/objnav`).
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
     /// Draw one evaluated episode from above: path, target, paying parents, reward per step.
     Episode(cmd_episode::Args),
     /// Draw learning curves of training runs (PNG and SVG), seeds grouped as mean and band.
@@ -156,6 +162,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Train(args) => cmd_train::run(args, &data),
         Command::Eval(args) => cmd_eval::run(args, &data),
         Command::Episodes(args) => cmd_episodes::run(args, &data),
+        Command::Completions { shell } => {
+            use clap::CommandFactory as _;
+            clap_complete::generate(shell, &mut Cli::command(), "objnav", &mut std::io::stdout());
+            Ok(())
+        }
         Command::Episode(args) => cmd_episode::run(args, &data),
         Command::Plot(args) => cmd_plot::run(args),
         Command::Scene {

@@ -307,3 +307,20 @@ fn a_closed_pipe_is_not_an_error() {
     assert!(out.status.success(), "{err}");
     assert!(!err.to_lowercase().contains("broken pipe"), "{err}");
 }
+
+/// Shell completions come from clap's own command tree, so every command is in them.
+#[test]
+fn completions_cover_every_command() {
+    let o = objnav(&["completions", "bash"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let script = String::from_utf8(o.stdout).unwrap();
+    for cmd in ["scenes", "render", "prepare", "train", "eval", "episodes"] {
+        assert!(script.contains(cmd), "{cmd} missing");
+    }
+    assert!(
+        script.contains("mjolnir-o"),
+        "possible values are completed too"
+    );
+    let o = objnav(&["completions", "tcsh"]);
+    assert!(!o.status.success());
+}
