@@ -414,7 +414,11 @@ mod naming_tests {
     fn room_types_are_kebab_case_and_read_the_old_name() {
         assert_eq!(RoomType::LivingRoom.to_string(), "living-room");
         for name in ["living-room", "living_room", "Living_Room"] {
-            assert_eq!(name.parse::<RoomType>().unwrap(), RoomType::LivingRoom, "{name}");
+            assert_eq!(
+                name.parse::<RoomType>().unwrap(),
+                RoomType::LivingRoom,
+                "{name}"
+            );
         }
         assert_eq!(
             serde_json::to_string(&RoomType::LivingRoom).unwrap(),
