@@ -87,9 +87,9 @@ pub(crate) struct Args {
     /// (the reference's; default: the run's `eval.path_metric`).
     #[arg(long)]
     metres: bool,
-    /// Also write the statistics over runs as JSON here.
+    /// Print the scores as JSON on stdout instead of tables (as `objnav scenes --json`).
     #[arg(long)]
-    json: Option<PathBuf>,
+    json: bool,
     /// No progress bars.
     #[arg(long)]
     quiet: bool,
@@ -123,7 +123,10 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
         name: None,
     };
     let progress = Reporter::new(args.quiet);
-    let mut out = std::io::stdout().lock();
+    let mut stdout = std::io::stdout().lock();
+    // With --json the tables go nowhere and one JSON document is printed at the end.
+    let mut sink = std::io::sink();
+    let out: &mut dyn std::io::Write = if args.json { &mut sink } else { &mut stdout };
     let mut summaries = Vec::new();
     match policy {
         PolicyArg::Baseline(b) => {
@@ -144,7 +147,7 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
             )
             .with_context(|| format!("evaluating the {} policy", b.name()))?;
             writeln!(out, "{} policy on {}", b.name(), report.episodes)?;
-            table(&mut out, report.headline())?;
+            table(out, report.headline())?;
             summaries.push(report.headline().clone());
         }
         PolicyArg::Model => {
@@ -170,7 +173,7 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
                     report.trained_episodes,
                     path.display()
                 )?;
-                table(&mut out, report.headline())?;
+                table(out, report.headline())?;
                 summaries.push(report.headline().clone());
             }
         }
@@ -195,10 +198,10 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
             100.0 * stats.spl_long.std
         )?;
     }
-    if let Some(p) = &args.json {
+    if args.json {
         let v = serde_json::json!({ "runs": args.runs, "policy": args.policy, "summaries": summaries, "stats": stats });
-        std::fs::write(p, serde_json::to_string_pretty(&v)?)
-            .with_context(|| format!("writing {}", p.display()))?;
+        serde_json::to_writer_pretty(&mut stdout, &v)?;
+        writeln!(stdout)?;
     }
     Ok(())
 }
@@ -291,7 +294,7 @@ fn print_listing(out: &mut impl std::io::Write, l: &RunListing) -> anyhow::Resul
     Ok(())
 }
 
-fn table(out: &mut impl std::io::Write, s: &Summary) -> anyhow::Result<()> {
+pub(crate) fn table(out: &mut dyn std::io::Write, s: &Summary) -> anyhow::Result<()> {
     let metric = match s.metric {
         PathMetric::Actions => "SPL in actions",
         PathMetric::Metres => "SPL in metres",

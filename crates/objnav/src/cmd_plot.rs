@@ -35,6 +35,18 @@ pub(crate) struct Args {
     no_group: bool,
 }
 
+impl Args {
+    /// The curves of one run, written into `out`.
+    pub(crate) fn of_run(run: PathBuf, out: PathBuf) -> Args {
+        Args {
+            runs: vec![run],
+            out,
+            band: Band::MinMax,
+            no_group: false,
+        }
+    }
+}
+
 /// The band around a group's mean.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 enum Band {

@@ -64,6 +64,11 @@ pub(crate) struct Args {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+    /// After training: evaluate the final checkpoint on the run's evaluation set (its
+    /// `[scenes]` and `[eval]` sections), print SR, SPL and L>=5, and draw the learning curves
+    /// into RUN/curves.
+    #[arg(long)]
+    eval: bool,
     /// Print the resolved configuration as TOML and exit without training.
     #[arg(long)]
     print_config: bool,
@@ -202,6 +207,10 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
         100.0 * report.recent_success
     )?;
     writeln!(out, "checkpoint: {}", report.checkpoint.display())?;
+    drop(out);
+    if args.eval {
+        evaluate_and_plot(&out_dir, data, args.quiet)?;
+    }
     Ok(())
 }
 
@@ -221,4 +230,33 @@ fn provenance(data: &scene_core::DataDir) -> trainer::manifest::Provenance {
 /// whose configuration cannot be read reports progress (the resume then fails with the reason).
 fn saved_progress(out: &std::path::Path) -> bool {
     RunConfig::load_run(out).map_or(true, |c| c.train.progress)
+}
+
+/// `train --eval`: the final checkpoint on the run's evaluation set, its table, and the curves.
+fn evaluate_and_plot(run: &std::path::Path, data: &Data, quiet: bool) -> anyhow::Result<()> {
+    let progress = Reporter::new(quiet);
+    let overrides = trainer::eval::EvalOverrides::default();
+    let (report, path) = trainer::eval::evaluate_run(run, data.get()?, None, &overrides, &progress)
+        .with_context(|| format!("evaluating {}", run.display()))?;
+    let mut out = std::io::stdout().lock();
+    writeln!(
+        out,
+        "evaluation on {} ({} episodes) → {}",
+        report.episodes,
+        report.results.len(),
+        path.display()
+    )?;
+    crate::cmd_eval::table(&mut out, report.headline())?;
+    drop(out);
+    let curves = run.join("curves");
+    crate::cmd_plot::run(crate::cmd_plot::Args::of_run(
+        run.to_owned(),
+        curves.clone(),
+    ))?;
+    writeln!(
+        std::io::stdout().lock(),
+        "learning curves: {}",
+        curves.join("success.png").display()
+    )?;
+    Ok(())
 }

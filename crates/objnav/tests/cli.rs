@@ -180,21 +180,29 @@ fn train_resume_and_eval_through_the_binary() {
         episodes_file.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let json = dir.path().join("stats.json");
     let o = objnav(&[
         "eval",
         run_s,
         "--episodes",
         episodes_file.to_str().unwrap(),
         "--metres",
-        "--json",
-        json.to_str().unwrap(),
         "--quiet",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let out = String::from_utf8(o.stdout).unwrap();
     assert!(out.contains("SPL in metres"), "{out}");
-    assert!(json.is_file());
+    // --json prints one JSON document on stdout, as `scenes --json` does.
+    let o = objnav(&[
+        "eval",
+        run_s,
+        "--episodes",
+        episodes_file.to_str().unwrap(),
+        "--json",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["summaries"].as_array().unwrap().len(), 1);
 
     // A folder that holds no run is named as such.
     let o = objnav(&["eval", dir.path().to_str().unwrap()]);
