@@ -1,6 +1,6 @@
 //! Shared fixtures of objnav's criterion benchmarks.
 //!
-//! Benches use the real iTHOR data found by [`scene_core::DataDir::discover`] and seeded
+//! Benches use the real iTHOR data shipped in `ithor-data` and seeded
 //! inputs, so runs on one machine compare like with like.
 
 use scene_core::{DataDir, Scene, SceneId};
