@@ -15,9 +15,6 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
-    /// An episode file or episode set is invalid.
-    #[error("episodes: {0}")]
-    Episodes(String),
     /// A folder that should hold a run (from `objnav train --out`) does not.
     #[error(
         "{path}: not a run folder (it has no config.toml; `objnav train --out {path}` creates one)",
