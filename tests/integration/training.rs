@@ -195,33 +195,90 @@ fn a_killed_run_resumes_from_its_last_checkpoint() {
     assert!(listing.results.iter().all(|r| r.summary.all.episodes == 8));
 }
 
+/// Trains `cfg` into `run` and returns what the final weights compute on fixed inputs
+/// (parameter ids are random per process, so the weights themselves are not compared).
+fn outputs_after(cfg: &RunConfig, run: &Path) -> Vec<f32> {
+    train(cfg, data(), run, &Silent).unwrap();
+    let found = trainer::checkpoint::latest(run).unwrap().unwrap();
+    let dev = agents::burn::prelude::Device::flex();
+    let (model, _) = agents::checkpoint::load(&found.model(), &dev).unwrap();
+    use agents::ActorCritic as _;
+    let mut inputs = agents::Inputs::zeros(model.info().layout, 1);
+    inputs
+        .visual
+        .iter_mut()
+        .enumerate()
+        .for_each(|(i, v)| *v = (i % 7) as f32 * 0.1);
+    inputs
+        .target
+        .iter_mut()
+        .enumerate()
+        .for_each(|(i, v)| *v = (i % 5) as f32 * 0.2);
+    inputs
+        .objstate
+        .iter_mut()
+        .enumerate()
+        .for_each(|(i, v)| *v = (i % 3) as f32 * 0.3);
+    let out = model.forward(&inputs, model.initial_state(1));
+    let mut v = agents::to_vec(out.logits);
+    v.extend(agents::to_vec(out.value));
+    v
+}
+
+/// Back-propagating through the acting pass (`a3c.update = "graph"`) and re-forwarding the
+/// rollout (`"reforward"`) give every model the same updates, up to float rounding.
+#[test]
+fn both_update_modes_train_every_model_alike() {
+    use trainer::config::UpdateMode;
+    let dir = tempfile::tempdir().unwrap();
+    for kind in agents::ModelKind::ALL {
+        let mut cfg = fast(dir.path(), 40);
+        cfg.model.kind = kind;
+        cfg.a3c.workers = 1;
+        cfg.a3c.envs_per_worker = 4;
+        let mut outs = Vec::new();
+        for mode in [UpdateMode::Graph, UpdateMode::Reforward] {
+            cfg.a3c.update = mode;
+            outs.push(outputs_after(
+                &cfg,
+                &dir.path().join(format!("{kind}-{mode:?}")),
+            ));
+        }
+        let untrained = {
+            let mut c = cfg.clone();
+            c.train.episodes = 0;
+            outputs_after(&c, &dir.path().join(format!("{kind}-untrained")))
+        };
+        let gap = outs[0]
+            .iter()
+            .zip(&outs[1])
+            .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
+        let moved = outs[0]
+            .iter()
+            .zip(&untrained)
+            .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
+        eprintln!("{kind}: modes {gap:e} apart, training moved {moved:e}");
+        assert!(
+            moved > 1e-4,
+            "{kind}: training moved the outputs by only {moved}"
+        );
+        assert!(
+            gap < 1e-5 + 1e-4 * moved,
+            "{kind}: the two update modes end {gap} apart (training moved {moved})"
+        );
+    }
+}
+
 #[test]
 fn one_worker_runs_are_deterministic() {
     let dir = tempfile::tempdir().unwrap();
     let mut cfg = fast(dir.path(), 400);
     cfg.a3c.workers = 1;
-    // Parameter ids are random per process, so compare what the weights compute.
     let digest = |cfg: &RunConfig, run: &Path| {
-        train(cfg, data(), run, &Silent).unwrap();
-        let found = trainer::checkpoint::latest(run).unwrap().unwrap();
-        let dev = agents::burn::prelude::Device::flex();
-        let (model, _) = agents::checkpoint::load(&found.model(), &dev).unwrap();
-        use agents::ActorCritic as _;
-        let mut inputs = agents::Inputs::zeros(model.info().layout, 1);
-        inputs
-            .visual
-            .iter_mut()
-            .enumerate()
-            .for_each(|(i, v)| *v = (i % 7) as f32 * 0.1);
-        inputs
-            .target
-            .iter_mut()
-            .enumerate()
-            .for_each(|(i, v)| *v = (i % 5) as f32 * 0.2);
-        let out = model.forward(&inputs, model.initial_state(1));
-        let mut v = agents::to_vec(out.logits);
-        v.extend(agents::to_vec(out.value));
-        v.into_iter().map(f32::to_bits).collect::<Vec<u32>>()
+        outputs_after(cfg, run)
+            .into_iter()
+            .map(f32::to_bits)
+            .collect::<Vec<u32>>()
     };
     let a = digest(&cfg, &dir.path().join("a"));
     let b = digest(&cfg, &dir.path().join("b"));

@@ -15,7 +15,7 @@
 //!   They are drawn by the caller ([`Inputs::sample_dropout`]) so the acting pass and the
 //!   batched re-forward of the update see the same masks.
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use perception::{CELLS, CONTEXT_COLS, Observation};
 use rand::{Rng, RngExt};
@@ -327,6 +327,10 @@ pub struct Encoder {
     nodes: usize,
     depth_scale: f32,
     priors: Arc<Priors>,
+    /// Each target type's code, computed on first use (indexed by [`ObjectType::index`];
+    /// shared by clones, so all workers of a run fill one cache). A code costs 101 cosines
+    /// over 300 dimensions, about 0.15 ms: once per episode it was 11 % of a compact update.
+    codes: Arc<[OnceLock<TargetCode>]>,
 }
 
 impl Encoder {
@@ -354,6 +358,7 @@ impl Encoder {
             nodes,
             depth_scale: Self::DEFAULT_DEPTH_SCALE,
             priors,
+            codes: ObjectType::ALL.iter().map(|_| OnceLock::new()).collect(),
         }
     }
 
@@ -390,6 +395,18 @@ impl Encoder {
     /// [`Error::UnknownTarget`](crate::Error::UnknownTarget) when the priors hold no GloVe
     /// vector for it.
     pub fn target(&self, target: ObjectType) -> Result<TargetCode> {
+        if let Some(code) = self.codes.get(target.index()).and_then(OnceLock::get) {
+            return Ok(code.clone());
+        }
+        let code = self.compute_target(target)?;
+        if let Some(slot) = self.codes.get(target.index()) {
+            // Another thread may have filled it meanwhile, with the same value.
+            let _ = slot.set(code.clone());
+        }
+        Ok(code)
+    }
+
+    fn compute_target(&self, target: ObjectType) -> Result<TargetCode> {
         let glove = self.priors.target_glove(target)?;
         let cosine: Vec<f32> = self
             .node_glove
@@ -506,6 +523,36 @@ mod tests {
         assert_eq!(Inputs::stack(&steps), r.inputs);
         r.clear();
         assert!(r.is_empty());
+    }
+
+    #[test]
+    fn cached_target_codes_equal_fresh_ones_and_clones_share_them() {
+        let priors = Arc::new(
+            Priors::load(
+                &scene_core::DataDir::new(ithor_data::shipped().expect("the shipped data"))
+                    .expect("a data folder"),
+            )
+            .expect("the shipped priors"),
+        );
+        let enc = Encoder::new(priors);
+        let twin = enc.clone();
+        for t in [ObjectType::Toaster, ObjectType::Laptop, ObjectType::Toaster] {
+            let first = enc.target(t).expect("a target");
+            let fresh = enc.compute_target(t).expect("a target");
+            assert_eq!(first.glove(), fresh.glove());
+            assert_eq!(first.cosine(), fresh.cosine());
+            // The clone reads the code its original cached: the very same allocation.
+            let shared = twin.target(t).expect("a target");
+            assert!(Arc::ptr_eq(&first.cosine, &shared.cosine));
+        }
+        // A type without a vector is still an error, every time.
+        let unknown = ObjectType::ALL
+            .iter()
+            .copied()
+            .find(|t| enc.priors().target_glove(*t).is_err());
+        if let Some(t) = unknown {
+            assert!(enc.target(t).is_err() && enc.target(t).is_err());
+        }
     }
 
     #[test]

@@ -150,6 +150,24 @@ pub struct A3cSection {
     pub beta2: f32,
     /// AMSGrad.
     pub amsgrad: bool,
+    /// How an update gets its gradients: `graph` (act with the autodiff graph kept and
+    /// back-propagate through the acting pass, as the reference's PyTorch loop does) or
+    /// `reforward` (act with an inference copy, then re-run the rollout with autodiff in one
+    /// batched pass). The two give the same gradients up to float rounding; `graph` skips a
+    /// whole forward pass (docs/PERFORMANCE.md, "Training throughput").
+    pub update: UpdateMode,
+}
+
+/// How an A3C update gets its gradients ([`A3cSection::update`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum UpdateMode {
+    /// Act with the autodiff graph kept; the loss back-propagates through the acting pass.
+    #[default]
+    Graph,
+    /// Act without autodiff, then re-forward the rollout with it (inputs, dropout masks and
+    /// starts replayed), its state-independent layers over all `T·B` rows at once.
+    Reforward,
 }
 
 impl Default for A3cSection {
@@ -169,6 +187,7 @@ impl Default for A3cSection {
             beta1: 0.9,
             beta2: 0.999,
             amsgrad: true,
+            update: UpdateMode::Graph,
         }
     }
 }

@@ -1,6 +1,7 @@
 //! One A3C worker: a local fork of the shared model, a lockstep [`VecEnv`] of the run's
 //! environments fed by the reference's sampler, and the update loop (act for a rollout,
-//! bootstrap, re-forward with autodiff, A3C loss with GAE, global-norm clip, shared Adam step).
+//! bootstrap, A3C loss with GAE on the acting pass's graph (or a batched re-forward), global-norm
+//! clip, shared Adam step).
 
 use std::sync::Mutex;
 use std::sync::atomic::Ordering;
@@ -19,6 +20,7 @@ use rand_chacha::ChaCha8Rng;
 use scene_core::Action;
 
 use super::{Counters, Ctx, Event, Shared, poisoned, scalar, worker_seed};
+use crate::config::UpdateMode;
 use crate::grads::clip_global_norm;
 use crate::rollout::batched_returns_and_advantages;
 use crate::{Error, Result};
@@ -33,6 +35,8 @@ struct Acting {
     rewards: Vec<f32>,
     dones: Vec<bool>,
     acting_values: Vec<Tensor<2>>,
+    /// The acting pass's logits, kept for the loss in [`UpdateMode::Graph`].
+    acting_logits: Vec<Tensor<2>>,
     steps: Transitions,
     env_actions: Vec<Action>,
 }
@@ -77,6 +81,7 @@ pub(super) fn worker(
         rewards: Vec::new(),
         dones: Vec::new(),
         acting_values: Vec::new(),
+        acting_logits: Vec::new(),
         steps: Transitions::default(),
         env_actions: vec![Action::Done; b],
     };
@@ -91,20 +96,26 @@ pub(super) fn worker(
         }
         .fork(&ctx.device);
         let params = params.get_or_insert_with(|| agents::parameters(&local));
-        let actor = local.valid();
+        // With the graph kept, the acting pass is the pass the loss differentiates; otherwise
+        // it runs on an inference copy and the update re-forwards the rollout.
+        let inference = local.valid();
+        let actor = match cfg.a3c.update {
+            UpdateMode::Graph => &local,
+            UpdateMode::Reforward => &inference,
+        };
         let start_state = carried.take().unwrap_or_else(|| actor.initial_state(b));
         let state = act(
             ctx,
             counters,
             tx,
-            &actor,
+            actor,
             &mut envs,
             &mut source,
             &mut acting,
             &mut rng,
             start_state.clone(),
         )?;
-        let bootstrap = bootstrap_values(ctx, &actor, &envs, &mut acting, &state)?;
+        let bootstrap = bootstrap_values(ctx, &inference, &envs, &mut acting, &state)?;
         update(
             rank,
             ctx,
@@ -146,13 +157,18 @@ fn act(
     a.rewards.clear();
     a.dones.clear();
     a.acting_values.clear();
+    a.acting_logits.clear();
+    let replay = ctx.cfg.a3c.update == UpdateMode::Reforward;
     for _ in 0..ctx.cfg.a3c.rollout {
         a.encode(envs, ctx.encoder)?;
         a.inputs.sample_dropout(rng);
         state.reset_rows(envs.starts());
-        a.rollout.push(&a.inputs, envs.starts());
+        if replay {
+            a.rollout.push(&a.inputs, envs.starts());
+        }
         let out = actor.forward(&a.inputs, state);
         let acts = sample_actions(&out.logits, rng);
+        a.acting_logits.push(out.logits);
         // Kept as tensors: read back once per rollout, not once per step.
         a.acting_values.push(out.value);
         state = out.state;
@@ -177,8 +193,8 @@ fn act(
     Ok(state)
 }
 
-/// Bootstrap values V(s_T) of rows whose episode goes on past the rollout, as constants and
-/// without dropout (never needed in the reference, whose rollouts cover whole episodes; its
+/// Bootstrap values V(s_T) of rows whose episode goes on past the rollout, as constants (on
+/// the inference copy `actor`) and without dropout (never needed in the reference, whose rollouts cover whole episodes; its
 /// model would be in training mode there).
 fn bootstrap_values(
     ctx: &Ctx<'_>,
@@ -194,7 +210,7 @@ fn bootstrap_values(
     }
     a.encode(envs, ctx.encoder)?;
     a.inputs.clear_dropout();
-    let mut s = state.clone();
+    let mut s = state.clone().without_autodiff();
     s.reset_rows(envs.starts());
     let v = agents::to_vec(actor.forward(&a.inputs, s).value);
     let last = &a.dones[a.dones.len() - b..];
@@ -230,15 +246,25 @@ fn update(
     } else {
         cfg.a3c.max_grad_norm
     };
-    // The re-forward starts from the state the acting pass started from (before the resets of
-    // step 0, which `rollout.starts` replays) and sees the same dropout masks.
-    let unrolled = local.unroll(&a.rollout, start_state);
-    let values = agents::to_vec(unrolled.values.clone());
-    let acting = agents::to_vec(Tensor::cat(a.acting_values.clone(), 0));
-    let value_gap = values
-        .iter()
-        .zip(&acting)
-        .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()));
+    let acting_values = Tensor::cat(a.acting_values.clone(), 0);
+    let (logits, values_t, value_gap) = match cfg.a3c.update {
+        // The acting pass's outputs carry the autodiff graph: the loss is built on them.
+        UpdateMode::Graph => (Tensor::cat(a.acting_logits.clone(), 0), acting_values, 0.0),
+        UpdateMode::Reforward => {
+            // The re-forward starts from the state the acting pass started from (before the
+            // resets of step 0, which `rollout.starts` replays) and sees the same dropout
+            // masks; `value_gap` measures how far it lands from the acting pass.
+            let unrolled = local.unroll(&a.rollout, start_state);
+            let again = agents::to_vec(unrolled.values.clone());
+            let acting = agents::to_vec(acting_values);
+            let gap = again
+                .iter()
+                .zip(&acting)
+                .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()));
+            (unrolled.logits, unrolled.values, gap)
+        }
+    };
+    let values = agents::to_vec(values_t.clone());
     let (returns, advantages) = batched_returns_and_advantages(
         &a.rewards,
         &a.dones,
@@ -252,8 +278,8 @@ fn update(
         .with_entropy(f64::from(cfg.a3c.entropy))
         .with_value(f64::from(cfg.a3c.value))
         .loss(
-            unrolled.logits,
-            unrolled.values,
+            logits,
+            values_t,
             LossTargets {
                 actions: &a.actions,
                 advantages: &advantages,
