@@ -151,10 +151,11 @@ pub struct A3cSection {
     /// AMSGrad.
     pub amsgrad: bool,
     /// How an update gets its gradients: `graph` (act with the autodiff graph kept and
-    /// back-propagate through the acting pass, as the reference's PyTorch loop does) or
+    /// back-propagate through the acting pass, as the reference's PyTorch loop does),
     /// `reforward` (act with an inference copy, then re-run the rollout with autodiff in one
-    /// batched pass). The two give the same gradients up to float rounding; `graph` skips a
-    /// whole forward pass (docs/PERFORMANCE.md, "Training throughput").
+    /// batched pass), or `auto`: `graph` for the compact preset, `reforward` for the paper
+    /// preset, the faster of the two for each as measured (docs/PERFORMANCE.md, "Training
+    /// throughput"). The two give the same gradients up to float rounding.
     pub update: UpdateMode,
 }
 
@@ -162,12 +163,31 @@ pub struct A3cSection {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum UpdateMode {
-    /// Act with the autodiff graph kept; the loss back-propagates through the acting pass.
+    /// `Graph` for the compact preset, `Reforward` for the paper preset.
     #[default]
+    Auto,
+    /// Act with the autodiff graph kept; the loss back-propagates through the acting pass.
     Graph,
     /// Act without autodiff, then re-forward the rollout with it (inputs, dropout masks and
-    /// starts replayed), its state-independent layers over all `T·B` rows at once.
+    /// starts replayed), its state-independent layers over all `T·B` rows at once. At paper
+    /// size its deferred weight gradients (docs/MODELS.md) make it the faster.
     Reforward,
+}
+
+impl UpdateMode {
+    /// The mode an update of a model of `preset` uses: `Auto` resolved, the others as they are.
+    pub fn resolve(self, preset: Preset) -> UpdateMode {
+        match (self, preset) {
+            (UpdateMode::Auto, Preset::Compact) => UpdateMode::Graph,
+            (UpdateMode::Auto, _) => UpdateMode::Reforward,
+            (mode, _) => mode,
+        }
+    }
+
+    /// Whether an update of a model of `preset` back-propagates through the acting pass.
+    pub fn keeps_graph(self, preset: Preset) -> bool {
+        self.resolve(preset) == UpdateMode::Graph
+    }
 }
 
 impl Default for A3cSection {
@@ -187,7 +207,7 @@ impl Default for A3cSection {
             beta1: 0.9,
             beta2: 0.999,
             amsgrad: true,
-            update: UpdateMode::Graph,
+            update: UpdateMode::Auto,
         }
     }
 }
@@ -381,6 +401,20 @@ impl RunConfig {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn auto_update_mode_is_graph_for_compact_and_reforward_for_paper() {
+        use agents::Preset;
+        assert_eq!(UpdateMode::Auto.resolve(Preset::Compact), UpdateMode::Graph);
+        assert_eq!(UpdateMode::Auto.resolve(Preset::Paper), UpdateMode::Reforward);
+        for p in [Preset::Compact, Preset::Paper] {
+            assert_eq!(UpdateMode::Graph.resolve(p), UpdateMode::Graph);
+            assert_eq!(UpdateMode::Reforward.resolve(p), UpdateMode::Reforward);
+        }
+        let cfg: RunConfig = toml::from_str("[a3c]\nupdate = \"reforward\"").unwrap();
+        assert_eq!(cfg.a3c.update, UpdateMode::Reforward);
+        assert!(toml::from_str::<RunConfig>("[a3c]\nupdate = \"fast\"").is_err());
+    }
+
     use super::*;
 
     #[test]

@@ -20,7 +20,6 @@ use rand_chacha::ChaCha8Rng;
 use scene_core::Action;
 
 use super::{Counters, Ctx, Event, Shared, poisoned, scalar, worker_seed};
-use crate::config::UpdateMode;
 use crate::grads::clip_global_norm;
 use crate::rollout::batched_returns_and_advantages;
 use crate::{Error, Result};
@@ -99,9 +98,10 @@ pub(super) fn worker(
         // With the graph kept, the acting pass is the pass the loss differentiates; otherwise
         // it runs on an inference copy and the update re-forwards the rollout.
         let inference = local.valid();
-        let actor = match cfg.a3c.update {
-            UpdateMode::Graph => &local,
-            UpdateMode::Reforward => &inference,
+        let actor = if cfg.a3c.update.keeps_graph(cfg.model.preset) {
+            &local
+        } else {
+            &inference
         };
         let start_state = carried.take().unwrap_or_else(|| actor.initial_state(b));
         let state = act(
@@ -158,7 +158,7 @@ fn act(
     a.dones.clear();
     a.acting_values.clear();
     a.acting_logits.clear();
-    let replay = ctx.cfg.a3c.update == UpdateMode::Reforward;
+    let replay = !ctx.cfg.a3c.update.keeps_graph(ctx.cfg.model.preset);
     for _ in 0..ctx.cfg.a3c.rollout {
         a.encode(envs, ctx.encoder)?;
         a.inputs.sample_dropout(rng);
@@ -247,22 +247,21 @@ fn update(
         cfg.a3c.max_grad_norm
     };
     let acting_values = Tensor::cat(a.acting_values.clone(), 0);
-    let (logits, values_t, value_gap) = match cfg.a3c.update {
+    let (logits, values_t, value_gap) = if cfg.a3c.update.keeps_graph(cfg.model.preset) {
         // The acting pass's outputs carry the autodiff graph: the loss is built on them.
-        UpdateMode::Graph => (Tensor::cat(a.acting_logits.clone(), 0), acting_values, 0.0),
-        UpdateMode::Reforward => {
-            // The re-forward starts from the state the acting pass started from (before the
-            // resets of step 0, which `rollout.starts` replays) and sees the same dropout
-            // masks; `value_gap` measures how far it lands from the acting pass.
-            let unrolled = local.unroll(&a.rollout, start_state);
-            let again = agents::to_vec(unrolled.values.clone());
-            let acting = agents::to_vec(acting_values);
-            let gap = again
-                .iter()
-                .zip(&acting)
-                .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()));
-            (unrolled.logits, unrolled.values, gap)
-        }
+        (Tensor::cat(a.acting_logits.clone(), 0), acting_values, 0.0)
+    } else {
+        // The re-forward starts from the state the acting pass started from (before the
+        // resets of step 0, which `rollout.starts` replays) and sees the same dropout masks;
+        // `value_gap` measures how far it lands from the acting pass.
+        let unrolled = local.unroll(&a.rollout, start_state);
+        let again = agents::to_vec(unrolled.values.clone());
+        let acting = agents::to_vec(acting_values);
+        let gap = again
+            .iter()
+            .zip(&acting)
+            .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()));
+        (unrolled.logits, unrolled.values, gap)
     };
     let values = agents::to_vec(values_t.clone());
     let (returns, advantages) = batched_returns_and_advantages(
