@@ -105,19 +105,17 @@ impl Inputs {
         };
         let n = self.rows * self.layout.dropout_len();
         self.dropout.clear();
-        self.dropout.reserve(n);
+        self.dropout.resize(n, 0.0);
         let keep = 1.0 - d.p;
         let scale = if keep > 0.0 { (1.0 / keep) as f32 } else { 0.0 };
-        // 16-bit uniform draws: a drop probability resolved to 1/65536 (0.25 is exact).
+        // 16-bit uniform draws, four from each 64-bit draw (the last one possibly partly
+        // unused): a drop probability resolved to 1/65536 (0.25 is exact).
         let threshold = (d.p * 65536.0).round() as u32;
-        while self.dropout.len() < n {
+        for chunk in self.dropout.chunks_mut(4) {
             let bits: u64 = rng.random();
-            for k in 0..4 {
-                if self.dropout.len() == n {
-                    break;
-                }
+            for (k, m) in chunk.iter_mut().enumerate() {
                 let u = ((bits >> (16 * k)) & 0xffff) as u32;
-                self.dropout.push(if u < threshold { 0.0 } else { scale });
+                *m = if u < threshold { 0.0 } else { scale };
             }
         }
     }
@@ -445,14 +443,13 @@ impl Encoder {
             );
             let out = &mut inputs.visual[row * CELLS * c..(row + 1) * CELLS * c];
             const SCALE: f32 = 1.0 / 255.0;
-            for ch in 0..fractions {
-                let src = &obs.semantic[ch * CELLS..(ch + 1) * CELLS];
-                for (p, s) in src.iter().enumerate() {
-                    out[p * c + ch] = f32::from(*s) * SCALE;
+            // Cell-major writes (sequential), channel-major reads (a 5 KB map, in cache).
+            for (p, (cell, d)) in out.chunks_exact_mut(c).zip(obs.cell_depth).enumerate() {
+                let (fracs, depth) = cell.split_at_mut(fractions);
+                for (o, s) in fracs.iter_mut().zip(obs.semantic[p..].iter().step_by(CELLS)) {
+                    *o = f32::from(*s) * SCALE;
                 }
-            }
-            for (p, d) in obs.cell_depth.iter().enumerate() {
-                out[p * c + fractions] = d * self.depth_scale;
+                depth[0] = d * self.depth_scale;
             }
         }
         if l.target_dim > 0 {
