@@ -32,8 +32,12 @@
 use nalgebra::{Point3, Vector3};
 use scene_core::{ObjectType, Scene, SceneObject};
 
+use self::trace::TraceScratch;
 use crate::camera::Camera;
 use crate::{Error, Result};
+
+mod tile;
+mod trace;
 
 /// Instance id of a floor pixel.
 pub const FLOOR: u16 = u16::MAX - 3;
@@ -51,8 +55,6 @@ pub const FIRST_BACKGROUND: u16 = FLOOR;
 pub const fn is_object(id: u16) -> bool {
     id < FIRST_BACKGROUND
 }
-
-const TILE: u32 = 8;
 
 /// Receptacle types that hide what they contain (AI2-THOR's openables, closed at reset).
 const CLOSED_TYPES: &[ObjectType] = &[
@@ -94,18 +96,6 @@ pub struct BoxScene {
     object_count: usize,
 }
 
-/// A candidate box of one frame.
-#[derive(Debug, Clone, Copy)]
-struct Cand {
-    prim: u32,
-    zmin: f32,
-    /// The eye in the box's local frame.
-    origin: Vector3<f32>,
-    /// Bounding-sphere centre relative to the eye.
-    rel: Vector3<f32>,
-    radius: f32,
-}
-
 /// A depth and instance frame, with reusable scratch space for rendering into it.
 #[derive(Debug, Clone, Default)]
 pub struct Frame {
@@ -113,8 +103,7 @@ pub struct Frame {
     height: u32,
     depth: Vec<f32>,
     instance: Vec<u16>,
-    cands: Vec<Cand>,
-    tile: Vec<u32>,
+    trace: TraceScratch,
 }
 
 impl Frame {
@@ -126,8 +115,7 @@ impl Frame {
             height,
             depth: vec![0.0; n],
             instance: vec![MISS; n],
-            cands: Vec::new(),
-            tile: Vec::new(),
+            trace: TraceScratch::default(),
         }
     }
 
@@ -409,131 +397,13 @@ impl BoxScene {
     /// Renders the view of `camera` into `frame` (resized to the camera's frame).
     pub fn render(&self, camera: &Camera, frame: &mut Frame) {
         frame.resize(camera.width, camera.height);
-        self.collect(camera, &mut frame.cands);
         let Frame {
-            width,
             depth,
             instance,
-            cands,
-            tile,
-            height,
+            trace,
+            ..
         } = frame;
-        let (w, h) = (*width, *height);
-        let mut ty = 0;
-        while ty < h {
-            let mut tx = 0;
-            while tx < w {
-                let x1 = (tx + TILE).min(w);
-                let y1 = (ty + TILE).min(h);
-                self.render_tile(camera, cands, tile, (tx, ty, x1, y1), w, depth, instance);
-                tx += TILE;
-            }
-            ty += TILE;
-        }
-    }
-
-    /// Culls and sorts the boxes for one camera.
-    fn collect(&self, cam: &Camera, out: &mut Vec<Cand>) {
-        out.clear();
-        let t = cam.tan_half;
-        let planes = [
-            (cam.right - cam.forward * t).normalize(),
-            (-cam.right - cam.forward * t).normalize(),
-            (cam.up - cam.forward * t).normalize(),
-            (-cam.up - cam.forward * t).normalize(),
-        ];
-        let eye = cam.eye.coords;
-        for (pi, p) in self.prims.iter().enumerate() {
-            let rel = p.center - eye;
-            let zc = rel.dot(&cam.forward);
-            let extent: f32 = (0..3)
-                .map(|a| p.half[a] * p.axes[a].dot(&cam.forward).abs())
-                .sum();
-            if zc + extent <= 0.0 {
-                continue;
-            }
-            if planes.iter().any(|n| rel.dot(n) > p.radius) {
-                continue;
-            }
-            let origin = local_origin(p, &cam.eye);
-            // Skip boxes containing the eye.
-            if origin.x.abs() <= p.half.x
-                && origin.y.abs() <= p.half.y
-                && origin.z.abs() <= p.half.z
-            {
-                continue;
-            }
-            out.push(Cand {
-                prim: pi as u32,
-                zmin: zc - extent,
-                origin,
-                rel,
-                radius: p.radius,
-            });
-        }
-        out.sort_by(|a, b| a.zmin.total_cmp(&b.zmin));
-    }
-
-    #[expect(
-        clippy::too_many_arguments,
-        reason = "an inner loop; a struct would only rename them"
-    )]
-    fn render_tile(
-        &self,
-        cam: &Camera,
-        cands: &[Cand],
-        list: &mut Vec<u32>,
-        (x0, y0, x1, y1): (u32, u32, u32, u32),
-        w: u32,
-        depth: &mut [f32],
-        instance: &mut [u16],
-    ) {
-        // The tile's sub-frustum, from its outer pixel edges.
-        let u0 = ((2.0 * x0 as f32) / cam.width as f32 - 1.0) * cam.tan_half;
-        let u1 = ((2.0 * x1 as f32) / cam.width as f32 - 1.0) * cam.tan_half;
-        let v0 = (1.0 - (2.0 * y1 as f32) / cam.height as f32) * cam.tan_half;
-        let v1 = (1.0 - (2.0 * y0 as f32) / cam.height as f32) * cam.tan_half;
-        let planes = [
-            (cam.right - cam.forward * u1).normalize(),
-            (cam.forward * u0 - cam.right).normalize(),
-            (cam.up - cam.forward * v1).normalize(),
-            (cam.forward * v0 - cam.up).normalize(),
-        ];
-        list.clear();
-        for (ci, c) in cands.iter().enumerate() {
-            if planes.iter().all(|n| c.rel.dot(n) <= c.radius) {
-                list.push(ci as u32);
-            }
-        }
-        for y in y0..y1 {
-            let v = cam.v_of(y as f32);
-            for x in x0..x1 {
-                let u = cam.u_of(x as f32);
-                let d = cam.dir_uv(u, v);
-                let inv = d.map(|c| 1.0 / c);
-                let (mut t, mut inst) = self.shell(&cam.eye, &d);
-                let mut best = u32::MAX;
-                for &ci in list.iter() {
-                    let c = &cands[ci as usize];
-                    if c.zmin >= t {
-                        break;
-                    }
-                    let p = &self.prims[c.prim as usize];
-                    if let Some((t0, _)) = slab(p, &c.origin, &d, &inv)
-                        && t0 < t
-                    {
-                        t = t0;
-                        best = c.prim;
-                    }
-                }
-                if best != u32::MAX {
-                    (t, inst) = self.descend(best as usize, &cam.eye, &d, &inv, t);
-                }
-                let i = (y * w + x) as usize;
-                depth[i] = t;
-                instance[i] = inst;
-            }
-        }
+        self.trace(camera, trace, depth, instance);
     }
 }
 

@@ -5,11 +5,14 @@ use nalgebra::Point3;
 use rand::{Rng, RngExt};
 use scene_core::{ObjectType, Pose, Scene};
 
+use self::tables::{Channels, Tables};
 use crate::noise::{apply_depth_noise, frame_rng, standard_normal};
 use crate::observation::{CELLS, CONTEXT_COLS, Detection, GRID, Observation};
 use crate::render::{BoxScene, FLOOR, Frame, is_object};
 use crate::vocab::Vocabulary;
 use crate::{Camera, PerceptionConfig, Result, VisibilityRule};
+
+mod tables;
 
 /// Everything needed to observe one scene from any pose; immutable and shareable between
 /// threads (each thread brings its own [`Scratch`]).
@@ -41,25 +44,6 @@ pub struct Scratch {
 struct Objects {
     acc: Vec<Acc>,
     touched: Vec<u16>,
-}
-
-/// Summed-area tables of one frame's depth and valid pixels (`sw` = width + 1 columns), and
-/// per-cell channel counts and depth sums.
-#[derive(Debug, Clone, Default)]
-struct Tables {
-    sw: usize,
-    sum: Vec<f64>,
-    valid: Vec<u32>,
-    counts: Vec<u32>,
-    cell_sum: Vec<f32>,
-    cell_valid: Vec<u32>,
-}
-
-impl Tables {
-    /// Mean of the valid depths inside a box (0 when none is valid).
-    fn box_mean(&self, bbox: [u16; 4]) -> f32 {
-        box_mean(&self.sum, &self.valid, self.sw, bbox)
-    }
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -226,12 +210,26 @@ impl Sensor {
             tables,
         } = scratch;
         let floor = self.box_scene.floor_object() as u16;
-        // Clean horizontal distances need clean depth: compute them before noise.
-        self.measure_objects(cam, frame, floor, objects);
+        let channels = Channels {
+            channel: &self.channel,
+            other: self.nodes as u16,
+            floor,
+        };
+        if self.cfg.visibility_rule == VisibilityRule::ObjectExtent {
+            self.measure_runs(frame, floor, objects);
+        } else {
+            // Clean horizontal distances need clean depth: compute them before noise.
+            self.measure_objects(cam, frame, floor, objects);
+        }
         if let Some(r) = rng.as_deref_mut() {
             apply_depth_noise(&self.cfg.noise, frame.depth_mut(), r);
         }
-        self.sum_depths(frame, floor, objects, tables);
+        if self.cfg.noise.detector_on() {
+            // Jittered and spurious boxes can be anywhere: keep the whole table.
+            tables.sum_full(frame, &channels, &mut objects.acc);
+        } else {
+            tables.sum_boxes(frame, &channels, &mut objects.acc, &objects.touched);
+        }
         self.feature_map(frame, tables, out);
         self.detect(cam, floor, objects, tables, out);
         if let Some(r) = rng
@@ -240,6 +238,42 @@ impl Sensor {
             self.detector_noise(cam, r, tables, out);
         }
         self.context(cam, out);
+    }
+
+    /// Per object in frame (the floor's pixels counted as the floor object's): pixel count and
+    /// pixel box, a run of equal ids at a time (what the object-extent rule needs).
+    fn measure_runs(&self, frame: &Frame, floor: u16, objects: &mut Objects) {
+        let Objects { acc, touched } = objects;
+        let (w, h) = (frame.width() as usize, frame.height() as usize);
+        acc.clear();
+        acc.resize(self.types.len(), EMPTY);
+        touched.clear();
+        for (y, row) in frame.instance().chunks_exact(w).take(h).enumerate() {
+            let mut x = 0;
+            while x < w {
+                let id = row[x];
+                let start = x;
+                while x < w && row[x] == id {
+                    x += 1;
+                }
+                let obj = if is_object(id) {
+                    id
+                } else if id == FLOOR {
+                    floor
+                } else {
+                    continue;
+                };
+                let a = &mut acc[usize::from(obj)];
+                if a.pixels == 0 {
+                    touched.push(obj);
+                }
+                a.pixels += (x - start) as u32;
+                a.x0 = a.x0.min(start as u16);
+                a.x1 = a.x1.max(x as u16);
+                a.y0 = a.y0.min(y as u16);
+                a.y1 = a.y1.max(y as u16 + 1);
+            }
+        }
     }
 
     /// Per object in frame (the floor's pixels counted as the floor object's): pixel count,
@@ -277,77 +311,6 @@ impl Sensor {
                 let d = cam.dir_uv(cam.u_of(x as f32), v);
                 let (dx, dz) = (t * d.x, t * d.z);
                 a.hd2 = a.hd2.min(dx * dx + dz * dz);
-            }
-        }
-    }
-
-    /// From the (possibly noisy) depth: the summed-area tables of depth and of valid
-    /// (non-missing) pixels, per-object depth sums, and per-cell channel counts and depth
-    /// sums.
-    fn sum_depths(&self, frame: &Frame, floor: u16, objects: &mut Objects, tables: &mut Tables) {
-        let (w, h) = (frame.width() as usize, frame.height() as usize);
-        let acc = &mut objects.acc;
-        let Tables {
-            sw,
-            sum,
-            valid,
-            counts,
-            cell_sum,
-            cell_valid,
-        } = tables;
-        *sw = w + 1;
-        let (sw, sh) = (*sw, h + 1);
-        sum.clear();
-        sum.resize(sw * sh, 0.0);
-        valid.clear();
-        valid.resize(sw * sh, 0);
-        counts.clear();
-        counts.resize((self.nodes + 1) * CELLS, 0);
-        cell_sum.clear();
-        cell_sum.resize(CELLS, 0.0);
-        cell_valid.clear();
-        cell_valid.resize(CELLS, 0);
-        let depth = frame.depth();
-        let inst = frame.instance();
-        let nodes = self.nodes as u16;
-        for y in 0..h {
-            let cy = (GRID * (y + 1) - 1) / h;
-            let mut row_sum = 0.0f64;
-            let mut row_valid = 0u32;
-            for x in 0..w {
-                let cx = (GRID * (x + 1) - 1) / w;
-                let cell = cy * GRID + cx;
-                let i = y * w + x;
-                let t = depth[i];
-                let ok = t > 0.0;
-                let id = inst[i];
-                let ch = if is_object(id) {
-                    self.channel[usize::from(id)]
-                } else {
-                    nodes
-                };
-                counts[usize::from(ch) * CELLS + cell] += 1;
-                if ok {
-                    row_sum += f64::from(t);
-                    row_valid += 1;
-                    cell_sum[cell] += t;
-                    cell_valid[cell] += 1;
-                    let obj = if is_object(id) {
-                        Some(id)
-                    } else if id == FLOOR {
-                        Some(floor)
-                    } else {
-                        None
-                    };
-                    if let Some(o) = obj {
-                        let a = &mut acc[usize::from(o)];
-                        a.valid += 1;
-                        a.depth += t;
-                    }
-                }
-                let s = (y + 1) * sw + x + 1;
-                sum[s] = sum[s - sw] + row_sum;
-                valid[s] = valid[s - sw] + row_valid;
             }
         }
     }
@@ -544,22 +507,4 @@ fn axis_distance2(b: &scene_core::Obb, eye: &Point3<f32>) -> f32 {
     let clamped = local.zip_map(&b.half_extents, |v, h| v.clamp(-h, h));
     let q = b.center + b.rotation * clamped;
     (q.x - p.x).powi(2) + (q.z - p.z).powi(2)
-}
-
-/// Mean of the valid depths inside a box, from the summed-area tables (0 when none is valid).
-fn box_mean(sum: &[f64], valid: &[u32], sw: usize, [x0, y0, x1, y1]: [u16; 4]) -> f32 {
-    let (x0, y0, x1, y1) = (
-        usize::from(x0),
-        usize::from(y0),
-        usize::from(x1),
-        usize::from(y1),
-    );
-    let at = |x: usize, y: usize| y * sw + x;
-    let s = sum[at(x1, y1)] - sum[at(x0, y1)] - sum[at(x1, y0)] + sum[at(x0, y0)];
-    let k = valid[at(x1, y1)] + valid[at(x0, y0)] - valid[at(x0, y1)] - valid[at(x1, y0)];
-    if k == 0 {
-        0.0
-    } else {
-        (s / f64::from(k)) as f32
-    }
 }
