@@ -4,6 +4,9 @@
 //! - `update`: the 30-step A3C update (fork, batched re-forward with autodiff, loss,
 //!   backward, gradients by parameter id, one Adam step).
 //!
+//! - `ops`: the floor under one burn operation (flex, with and without autodiff) against the
+//!   same arithmetic in a plain loop.
+//!
 //! Throughput is reported in environment steps (30·B per iteration). Before the benches, the
 //! parameter count and forward operations per step of every model are printed to stderr.
 //!
@@ -169,5 +172,58 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(agents_benches, bench);
+/// The floor under every burn operation at the compact sizes: one elementwise operation on a
+/// flex tensor (output allocation included) against the same arithmetic in a plain loop over
+/// a reused buffer, at the LSTM gate sizes of compact A3C (`[B, 4·64]`) for B = 1, 8, 32; and
+/// an addition with autodiff (forward and its share of the backward). Divided into a training
+/// step's operation count, this says how far burn can go at these sizes
+/// (docs/PERFORMANCE.md, "Training throughput").
+fn ops(c: &mut Criterion) {
+    let mut g = c.benchmark_group("ops");
+    g.sample_size(20)
+        .warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_secs(1));
+    let dev = Device::flex();
+    let ad = Device::flex().autodiff();
+    for rows in [1usize, 8, 32] {
+        let n = rows * 256;
+        let data: Vec<f32> = (0..n).map(|i| (i % 17) as f32 * 0.1 - 0.8).collect();
+        let x = Tensor::<2>::from_data(TensorData::new(data.clone(), [rows, 256]), &dev);
+        g.throughput(Throughput::Elements(n as u64));
+        g.bench_function(format!("tanh/flex/{rows}x256"), |b| {
+            b.iter(|| black_box(x.clone().tanh()))
+        });
+        g.bench_function(format!("add/flex/{rows}x256"), |b| {
+            b.iter(|| black_box(x.clone() + x.clone()))
+        });
+        let mut out = vec![0.0f32; n];
+        g.bench_function(format!("tanh/loop/{rows}x256"), |b| {
+            b.iter(|| {
+                for (o, v) in out.iter_mut().zip(&data) {
+                    *o = v.tanh();
+                }
+                black_box(&out);
+            })
+        });
+        g.bench_function(format!("add/loop/{rows}x256"), |b| {
+            b.iter(|| {
+                for (o, v) in out.iter_mut().zip(&data) {
+                    *o = v + v;
+                }
+                black_box(&out);
+            })
+        });
+        let w =
+            Tensor::<2>::from_data(TensorData::new(data.clone(), [rows, 256]), &ad).require_grad();
+        g.bench_function(format!("add+backward/autodiff/{rows}x256"), |b| {
+            b.iter(|| black_box((w.clone() + w.clone()).sum().backward()))
+        });
+        g.bench_function(format!("sum+backward/autodiff/{rows}x256"), |b| {
+            b.iter(|| black_box(w.clone().sum().backward()))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(agents_benches, bench, ops);
 criterion_main!(agents_benches);

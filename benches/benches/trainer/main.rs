@@ -17,9 +17,10 @@ use nav_env::{NavEnv, Transitions, VecEnv};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use reward_shaping::{RelationPrior, RewardConfig};
+use scene_core::DataDir;
 use scene_core::Silent;
 use scene_core::{Action, ObjectType};
-use trainer::config::RunConfig;
+use trainer::config::{RunConfig, UpdateMode};
 use trainer::setup::load_scenes;
 
 /// Prepared scenes for the benches live here (built on the first run, reused afterwards).
@@ -111,21 +112,61 @@ fn training(c: &mut Criterion) {
                 cfg.a3c.rollout = if preset == Preset::Compact { 20 } else { 50 };
                 cfg.train.episodes = if preset == Preset::Compact { 400 } else { 20 };
                 let name = format!("{kind}/{preset}/b{}/w{workers}", cfg.a3c.envs_per_worker);
-                // One iteration is one environment step: each sample trains a fresh run and
-                // scales the time of its training loop to the requested number of steps.
-                g.bench_function(name, |b| {
-                    b.iter_custom(|iters| {
-                        let out = tempfile::tempdir().expect("a temporary run folder");
-                        let report = trainer::train::train(&cfg, &data, out.path(), &Silent)
-                            .expect("training runs");
-                        let per_step = report.train_seconds / report.frames.max(1) as f64;
-                        Duration::from_secs_f64(per_step * iters as f64)
-                    })
-                });
+                bench_run(&mut g, &data, &cfg, name);
             }
         }
     }
+    // Compact A3C with larger lockstep batches, and the update mode before the acting pass
+    // kept its autodiff graph (a re-forward of the rollout), for the ratios in
+    // docs/PERFORMANCE.md.
+    for (b, workers, update) in [
+        (8, 1, UpdateMode::Reforward),
+        (8, 2, UpdateMode::Reforward),
+        (16, 1, UpdateMode::Graph),
+        (16, 2, UpdateMode::Graph),
+        (32, 1, UpdateMode::Graph),
+        (32, 2, UpdateMode::Graph),
+    ] {
+        let mut cfg = config();
+        cfg.model.kind = ModelKind::A3c;
+        cfg.model.preset = Preset::Compact;
+        cfg.a3c.workers = workers;
+        cfg.a3c.envs_per_worker = b;
+        cfg.a3c.rollout = 20;
+        cfg.a3c.update = update;
+        cfg.train.episodes = 50 * b as u64;
+        let mode = if update == UpdateMode::Reforward {
+            "/reforward"
+        } else {
+            ""
+        };
+        bench_run(
+            &mut g,
+            &data,
+            &cfg,
+            format!("a3c/compact/b{b}/w{workers}{mode}"),
+        );
+    }
     g.finish();
+}
+
+/// One iteration is one environment step: each sample trains a fresh run and scales the time
+/// of its training loop to the requested number of steps.
+fn bench_run(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    data: &DataDir,
+    cfg: &RunConfig,
+    name: String,
+) {
+    g.bench_function(name, |b| {
+        b.iter_custom(|iters| {
+            let out = tempfile::tempdir().expect("a temporary run folder");
+            let report =
+                trainer::train::train(cfg, data, out.path(), &Silent).expect("training runs");
+            let per_step = report.train_seconds / report.frames.max(1) as f64;
+            Duration::from_secs_f64(per_step * iters as f64)
+        })
+    });
 }
 
 criterion_group!(benches, env_step, training);
