@@ -228,7 +228,13 @@ impl Sensor {
             // Jittered and spurious boxes can be anywhere: keep the whole table.
             tables.sum_full(frame, &channels, &mut objects.acc);
         } else {
-            tables.sum_boxes(frame, &channels, &mut objects.acc, &objects.touched);
+            let clean = !self.cfg.noise.depth_on();
+            tables.sum_boxes(
+                (frame, clean),
+                &channels,
+                &mut objects.acc,
+                &objects.touched,
+            );
         }
         self.feature_map(frame, tables, out);
         self.detect(cam, floor, objects, tables, out);
@@ -253,9 +259,7 @@ impl Sensor {
             while x < w {
                 let id = row[x];
                 let start = x;
-                while x < w && row[x] == id {
-                    x += 1;
-                }
+                x = tables::run_end(row, x, w);
                 let obj = if is_object(id) {
                     id
                 } else if id == FLOOR {

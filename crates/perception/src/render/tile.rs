@@ -263,9 +263,14 @@ impl Step {
 
 /// The axis whose walls every ray (directions `d`) meets first, its numerator and the id of
 /// its surface, when rounding cannot change that: the axis's directions all have one sign
-/// and its largest distance is below every other axis's smallest. Float division is
-/// monotone in the divisor, so the extremes of the directions give true bounds. `None` also
-/// when the eye is not strictly inside the shell.
+/// and its largest distance is below every other axis's smallest. `None` also when the eye
+/// is not strictly inside the shell.
+///
+/// The bounds are exact, not estimates: a direction component `(f + r·u) + w·v` is computed
+/// by roundings that are each monotone, so along a row (one `v`) it is monotone in `u`, and
+/// along a column in `v`; its extremes over the tile are therefore at the four corner rays.
+/// Float division is monotone in the divisor, so the extremes of the directions bound every
+/// ray's distance.
 fn dominant_axis(
     d: &[Lanes; 3],
     to_max: &[f32; 3],
@@ -278,11 +283,9 @@ fn dominant_axis(
     let mut hi = [f32::INFINITY; 3];
     let mut side = [None; 3];
     for a in 0..3 {
-        let (mut dmin, mut dmax) = (f32::INFINITY, f32::NEG_INFINITY);
-        for x in &d[a] {
-            dmin = dmin.min(*x);
-            dmax = dmax.max(*x);
-        }
+        let corners = [0, SIDE - 1, N - SIDE, N - 1].map(|l| d[a][l]);
+        let dmin = corners.iter().fold(f32::INFINITY, |m, x| m.min(*x));
+        let dmax = corners.iter().fold(f32::NEG_INFINITY, |m, x| m.max(*x));
         if dmax > 0.0 {
             lo[a] = to_max[a] / dmax;
         }

@@ -59,6 +59,8 @@ pub(super) struct Cand {
     /// Bounding-sphere centre relative to the eye.
     rel: Vector3<f32>,
     radius: f32,
+    /// The tile columns and rows (inclusive ranges) its image can touch.
+    tiles: [(u32, u32); 2],
 }
 
 /// Per-frame scratch space of the renderer (kept in a [`super::Frame`]).
@@ -215,6 +217,7 @@ impl BoxScene {
                 slab,
                 rel,
                 radius: p.radius,
+                tiles: image_tiles(cam, p),
             });
         }
         s.cands.sort_by(|a, b| a.zmin.total_cmp(&b.zmin));
@@ -231,9 +234,54 @@ fn near_eye(origin: &Vector3<f32>, half: &Vector3<f32>) -> bool {
     gap.map(|g| g.max(0.0)).norm() < 0.01
 }
 
+/// The tile columns and rows, as inclusive ranges, that the image of box `p` can touch: its
+/// corners' projections, widened by a pixel, for a box at least 1 cm in front of the eye;
+/// every tile otherwise. A box is convex, so its image is the hull of its corners' images, and
+/// a pixel's ray that misses it by a pixel (far more than rounding) cannot hit it.
+fn image_tiles(cam: &Camera, p: &super::Prim) -> [(u32, u32); 2] {
+    let all = [
+        (0, cam.width.div_ceil(TILE) - 1),
+        (0, cam.height.div_ceil(TILE) - 1),
+    ];
+    let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+    for k in 0..8 {
+        let sign = |a: usize| if k >> a & 1 == 0 { -1.0 } else { 1.0 };
+        let corner = p.center
+            + (0..3)
+                .map(|a| p.axes[a] * (sign(a) * p.half[a]))
+                .sum::<Vector3<f32>>();
+        let rel = corner - cam.eye.coords;
+        let z = rel.dot(&cam.forward);
+        // (Also for a NaN depth.)
+        if z.is_nan() || z <= 0.01 {
+            return all;
+        }
+        let img = [rel.dot(&cam.right) / z, -rel.dot(&cam.up) / z];
+        for a in 0..2 {
+            lo[a] = lo[a].min(img[a]);
+            hi[a] = hi[a].max(img[a]);
+        }
+    }
+    let mut out = all;
+    for (a, n) in [cam.width, cam.height].into_iter().enumerate() {
+        // Image-plane coordinate to pixel coordinate (pixel i's centre is at i + ½).
+        let px = |c: f32| (c / cam.tan_half + 1.0) * 0.5 * n as f32;
+        let first = (px(lo[a]) - 1.5).floor();
+        let last = (px(hi[a]) + 0.5).ceil();
+        let tile = |x: f32| (x.clamp(0.0, (n - 1) as f32) as u32) / TILE;
+        out[a] = if last < 0.0 || first > (n - 1) as f32 {
+            (1, 0)
+        } else {
+            (tile(first), tile(last))
+        };
+    }
+    out
+}
+
 /// The column and row masks: bit `k` of column `tx`'s masks is set when candidate `k` passes
-/// the left and right planes of the tiles in that column; likewise for rows and the top and
-/// bottom planes (the same plane tests, on the same numbers, as a per-tile test).
+/// the left and right planes of the tiles in that column and its image can touch that
+/// column; likewise for rows and the top and bottom planes (the same plane tests, on the same
+/// numbers, as a per-tile test).
 fn tile_masks(
     cam: &Camera,
     cands: &[Cand],
@@ -241,14 +289,20 @@ fn tile_masks(
     (cols, rows): (&mut Vec<u64>, &mut Vec<u64>),
 ) {
     let (w, h) = (cam.width, cam.height);
-    let mark = |masks: &mut Vec<u64>, n: u32, planes: &dyn Fn(u32, u32) -> [Vector3<f32>; 2]| {
+    let mark = |masks: &mut Vec<u64>,
+                axis: usize,
+                n: u32,
+                planes: &dyn Fn(u32, u32) -> [Vector3<f32>; 2]| {
         masks.clear();
         masks.resize(n.div_ceil(TILE) as usize * words, 0);
         for (k, chunk) in masks.chunks_mut(words.max(1)).enumerate() {
             let a = k as u32 * TILE;
             let p = planes(a, (a + TILE).min(n));
             for (ci, c) in cands.iter().enumerate() {
-                if p.iter().all(|pl| c.rel.dot(pl) <= c.radius) {
+                let (first, last) = c.tiles[axis];
+                if (first..=last).contains(&(k as u32))
+                    && p.iter().all(|pl| c.rel.dot(pl) <= c.radius)
+                {
                     chunk[ci / 64] |= 1 << (ci % 64);
                 }
             }
@@ -256,13 +310,13 @@ fn tile_masks(
     };
     let u_edge = |x: u32| ((2.0 * x as f32) / w as f32 - 1.0) * cam.tan_half;
     let v_edge = |y: u32| (1.0 - (2.0 * y as f32) / h as f32) * cam.tan_half;
-    mark(cols, w, &|x0, x1| {
+    mark(cols, 0, w, &|x0, x1| {
         [
             (cam.right - cam.forward * u_edge(x1)).normalize(),
             (cam.forward * u_edge(x0) - cam.right).normalize(),
         ]
     });
-    mark(rows, h, &|y0, y1| {
+    mark(rows, 1, h, &|y0, y1| {
         [
             (cam.up - cam.forward * v_edge(y0)).normalize(),
             (cam.forward * v_edge(y1) - cam.up).normalize(),

@@ -10,7 +10,7 @@
 //! numbers, without writing a table of the whole frame.
 
 use crate::observation::{CELLS, GRID};
-use crate::render::{FLOOR, Frame, is_object};
+use crate::render::{FLOOR, Frame, MISS, is_object};
 
 use super::Acc;
 
@@ -177,10 +177,12 @@ impl Tables {
     /// As [`Tables::sum_full`], keeping the summed-area tables only at the corners of the
     /// boxes of `objects` (their entries in `acc`), which is all [`Tables::box_mean`] is then
     /// asked for. Pixels are visited in runs of one instance id within one feature cell, in
-    /// the same order, so every sum is the same.
+    /// the same order, so every sum is the same. `clean` says the depth is the renderer's
+    /// (no noise), where exactly the misses have no positive depth, so runs need no test per
+    /// pixel.
     pub(super) fn sum_boxes(
         &mut self,
-        frame: &Frame,
+        (frame, clean): (&Frame, bool),
         ch: &Channels<'_>,
         acc: &mut [Acc],
         objects: &[u16],
@@ -213,44 +215,106 @@ impl Tables {
                     c.row_valid[usize::from(j)] = row_valid;
                 }
                 let id = row_inst[x];
-                let stop = usize::from(c.stop[x]);
-                let mut e = x + 1;
-                while e < stop && row_inst[e] == id {
-                    e += 1;
-                }
+                let e = run_end(row_inst, x, usize::from(c.stop[x]));
                 let cell = cy * GRID + usize::from(c.cx[x]);
                 let (channel, obj) = ch.of(id);
                 counts[usize::from(channel) * CELLS + cell] += (e - x) as u32;
-                let (mut cs, mut cv) = (cell_sum[cell], cell_valid[cell]);
-                if let Some(o) = obj {
-                    let a = &mut acc[usize::from(o)];
-                    let (mut od, mut ov) = (a.depth, a.valid);
-                    for &t in &row_depth[x..e] {
-                        if t > 0.0 {
-                            row_sum += f64::from(t);
-                            row_valid += 1;
-                            cs += t;
-                            cv += 1;
-                            od += t;
-                            ov += 1;
-                        }
-                    }
-                    (a.depth, a.valid) = (od, ov);
-                } else {
-                    for &t in &row_depth[x..e] {
-                        if t > 0.0 {
-                            row_sum += f64::from(t);
-                            row_valid += 1;
-                            cs += t;
-                            cv += 1;
-                        }
+                let mut run = Run {
+                    row: row_sum,
+                    row_valid,
+                    cell: cell_sum[cell],
+                    cell_valid: cell_valid[cell],
+                    obj: 0.0,
+                    obj_valid: 0,
+                };
+                let depths = &row_depth[x..e];
+                // Without depth noise only a miss has no positive depth.
+                if !(clean && id == MISS) {
+                    if let Some(o) = obj {
+                        let a = &mut acc[usize::from(o)];
+                        (run.obj, run.obj_valid) = (a.depth, a.valid);
+                        run.add::<true>(depths, clean);
+                        (a.depth, a.valid) = (run.obj, run.obj_valid);
+                    } else {
+                        run.add::<false>(depths, clean);
                     }
                 }
+                (row_sum, row_valid) = (run.row, run.row_valid);
+                let (cs, cv) = (run.cell, run.cell_valid);
                 (cell_sum[cell], cell_valid[cell]) = (cs, cv);
                 x = e;
             }
             if y < last_row {
                 c.end_row(y, w, row_sum, row_valid);
+            }
+        }
+    }
+}
+
+/// The end of the run of `ids[x]` that starts at `x`, at most `stop`: eight ids compared at
+/// a time.
+#[inline(always)]
+pub(super) fn run_end(ids: &[u16], x: usize, stop: usize) -> usize {
+    let id = ids[x];
+    let mut e = x + 1;
+    while e + 8 <= stop {
+        let mut differ = 0u32;
+        for (k, i) in ids[e..e + 8].iter().enumerate() {
+            differ |= u32::from(*i != id) << k;
+        }
+        if differ != 0 {
+            return e + differ.trailing_zeros() as usize;
+        }
+        e += 8;
+    }
+    while e < stop && ids[e] == id {
+        e += 1;
+    }
+    e
+}
+
+/// The running sums a run of pixels adds to: its row's, its cell's and its object's depth
+/// sums and valid counts.
+struct Run {
+    row: f64,
+    row_valid: u32,
+    cell: f32,
+    cell_valid: u32,
+    obj: f32,
+    obj_valid: u32,
+}
+
+impl Run {
+    /// Adds the valid depths of a run, in order (into the object's sums with `OBJ`); with
+    /// `clean` every depth of the run is valid.
+    #[inline(always)]
+    fn add<const OBJ: bool>(&mut self, depths: &[f32], clean: bool) {
+        if clean {
+            for &t in depths {
+                self.row += f64::from(t);
+                self.cell += t;
+                if OBJ {
+                    self.obj += t;
+                }
+            }
+            let n = depths.len() as u32;
+            self.row_valid += n;
+            self.cell_valid += n;
+            if OBJ {
+                self.obj_valid += n;
+            }
+        } else {
+            for &t in depths {
+                if t > 0.0 {
+                    self.row += f64::from(t);
+                    self.row_valid += 1;
+                    self.cell += t;
+                    self.cell_valid += 1;
+                    if OBJ {
+                        self.obj += t;
+                        self.obj_valid += 1;
+                    }
+                }
             }
         }
     }
