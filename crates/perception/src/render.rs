@@ -144,6 +144,12 @@ impl Frame {
         &self.instance
     }
 
+    /// Mutable instance ids (hand-made frames in tests).
+    #[cfg(test)]
+    pub(crate) fn instance_mut(&mut self) -> &mut [u16] {
+        &mut self.instance
+    }
+
     /// Depth at `(x, y)`.
     ///
     /// # Panics
@@ -453,41 +459,4 @@ fn slab(
 }
 
 #[cfg(test)]
-mod tests {
-    use approx::assert_relative_eq;
-
-    use super::*;
-    use crate::testutil::box_scene;
-
-    #[test]
-    fn a_ray_hits_a_box_where_geometry_says() {
-        // A 1 m cube centred 3 m ahead of the origin along +z.
-        let scene = box_scene(&[((0.0, 1.5, 3.0), (1.0, 1.0, 1.0), 0.0)]);
-        let w = BoxScene::new(&scene, 2.5).unwrap();
-        let hit = w.cast(&Point3::new(0.0, 1.5, 0.0), &Vector3::z());
-        assert_relative_eq!(hit.t, 2.5, epsilon = 1e-5);
-        assert_eq!(hit.instance, 1);
-        let miss = w.cast(&Point3::new(0.0, 1.5, 0.0), &Vector3::new(0.0, 0.0, -1.0));
-        assert_eq!(miss.instance, WALL);
-    }
-
-    #[test]
-    fn rendered_frames_agree_with_brute_force() {
-        let scene = box_scene(&[
-            ((0.0, 1.0, 3.0), (1.0, 2.0, 1.0), 0.0),
-            ((0.6, 0.5, 2.0), (0.4, 0.4, 0.4), 30.0),
-            ((-1.0, 1.8, 2.5), (0.5, 0.2, 0.8), 0.0),
-        ]);
-        let w = BoxScene::new(&scene, 2.5).unwrap();
-        let cam = Camera::look(Point3::new(0.0, 1.5, 0.0), 10.0, 20.0, 90.0, 40, 40);
-        let mut f = Frame::new(1, 1);
-        w.render(&cam, &mut f);
-        for y in 0..40 {
-            for x in 0..40 {
-                let h = w.cast(&cam.eye, &cam.pixel_dir(x, y));
-                assert_eq!(f.instance_at(x, y), h.instance, "pixel {x},{y}");
-                assert_relative_eq!(f.depth_at(x, y), h.t, epsilon = 1e-4);
-            }
-        }
-    }
-}
+mod tests;

@@ -270,3 +270,37 @@ fn progress_counts_every_state_whether_built_or_loaded() {
         assert_eq!(*count.1.lock().unwrap(), vec![scene.name.clone()]);
     }
 }
+
+/// Golden prepared files: the FNV-1a digest of the whole file (header, fingerprints and every
+/// state's semantic map, cell depths, context, detections and visible ids) of two real scenes,
+/// one at 64 px (whole tiles only) and one at the default 300 px (a short last tile column
+/// and row), both minted from the files the per-ray renderer wrote before tiles were traced
+/// together: any change to what a prepared state holds changes them. If a change is intended,
+/// measure what it changes over all 120 scenes (`docs/PERFORMANCE.md`, Perception), then
+/// re-mint with `cargo test -p perception --release golden_prepared -- --nocapture`.
+#[test]
+fn golden_prepared_files() {
+    let data =
+        scene_core::DataDir::new(ithor_data::shipped().expect("the shipped data")).expect("data");
+    let vocab = Vocabulary::load(&data).expect("the vocabulary");
+    for (name, res, want) in [
+        ("FloorPlan1", 64, 0xcec9_9e5e_a301_a781u64),
+        ("FloorPlan25", 300, 0x2ada_8f68_3c79_6d66),
+    ] {
+        let scene = data
+            .load_scene(name.parse().expect("a scene name"))
+            .expect("the scene");
+        let p = PreparedScene::build(&scene, &vocab, &small(res)).expect("prepares");
+        let mut h = hash::Fnv::new();
+        h.write(&p.to_bytes());
+        eprintln!(
+            "golden prepared digest of {name} at {res} px: {:#018x}",
+            h.finish()
+        );
+        assert_eq!(
+            h.finish(),
+            want,
+            "{name} at {res} px: see the test's doc to re-mint"
+        );
+    }
+}

@@ -39,6 +39,8 @@ pub(super) struct Tile {
     pub(super) t: Lanes,
     best: Masks,
     object: Masks,
+    /// All ones where `best` is an open receptacle with contained boxes.
+    parent: Masks,
     /// The shell: the surface id when one axis's walls are met first by every ray, else
     /// where the rays meet the x and y walls (infinite for never).
     shell_id: Option<u16>,
@@ -63,6 +65,7 @@ impl Default for Tile {
             t: [0.0; N],
             best: [NO_PRIM; N],
             object: [0; N],
+            parent: [0; N],
             shell_id: None,
             wall_x: [0.0; N],
             wall_y: [0.0; N],
@@ -97,6 +100,7 @@ impl BoxScene {
         tile.inv_ready = false;
         self.shell_tile(cam, tile);
         tile.best = [NO_PRIM; N];
+        tile.parent = [0; N];
         let mut tested = false;
         for &ci in with.list {
             let c = &with.cands[ci as usize];
@@ -110,7 +114,7 @@ impl BoxScene {
             candidate_step(c, tile);
             tested = true;
         }
-        if tested && tile.best.iter().any(|b| *b != NO_PRIM) {
+        if tested && tile.parent.iter().any(|p| *p != 0) {
             self.descend_tile(with, tile);
         }
         self.ids_tile(tile);
@@ -157,7 +161,8 @@ impl BoxScene {
     /// `best[l]` at `t[l]`; rays in the same receptacle are tested together, against the
     /// contained boxes the tile can reach. Each ray takes at most 4 steps, as there.
     fn descend_tile(&self, with: &Against<'_>, tile: &mut Tile) {
-        let mut live = tile.best.map(|b| mask(b != NO_PRIM));
+        // The rays in receptacles with contained boxes (the others have nothing to descend to).
+        let mut live = tile.parent;
         // Where each ray leaves its current box (known once it has descended).
         let mut exit = [0.0f32; N];
         let mut exit_known = [0u32; N];
@@ -327,6 +332,7 @@ fn candidate_step(c: &Cand, tile: &mut Tile) {
         t,
         best,
         object,
+        parent,
         ..
     } = tile;
     let [i0, i1, i2] = reciprocals(b, d, (inv, inv_ready), oinv);
@@ -336,6 +342,7 @@ fn candidate_step(c: &Cand, tile: &mut Tile) {
         t[l] = select(m, t0, t[l]);
         best[l] = (c.prim & m) | (best[l] & !m);
         object[l] = (c.object & m) | (object[l] & !m);
+        parent[l] = (c.parent & m) | (parent[l] & !m);
     }
 }
 

@@ -53,6 +53,8 @@ pub(super) struct SlabBox {
 pub(super) struct Cand {
     pub(super) prim: u32,
     pub(super) object: u32,
+    /// All ones when the box is an open receptacle with contained boxes, else zero.
+    pub(super) parent: u32,
     /// The smallest depth any point of the box can have.
     pub(super) zmin: f32,
     pub(super) slab: SlabBox,
@@ -213,6 +215,11 @@ impl BoxScene {
             s.cands.push(Cand {
                 prim: pi as u32,
                 object: u32::from(p.object),
+                parent: if p.children.0 == p.children.1 {
+                    0
+                } else {
+                    u32::MAX
+                },
                 zmin: zc - extent,
                 slab,
                 rel,

@@ -397,3 +397,92 @@ impl Corners {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use proptest::prelude::*;
+
+    use super::super::EMPTY;
+    use super::*;
+    use crate::render::{CEILING, WALL};
+
+    /// A `w × h` frame of runs of ids (objects 0..6, floor, wall, ceiling, misses) with
+    /// positive depths (none for misses when `clean`, else some zeros anywhere).
+    fn frame() -> impl Strategy<Value = (Frame, bool)> {
+        (7usize..60, 7usize..60, any::<bool>()).prop_flat_map(|(w, h, clean)| {
+            let ids = prop_oneof![0u16..6, Just(FLOOR), Just(WALL), Just(CEILING), Just(MISS)];
+            (
+                prop::collection::vec((ids, 1usize..40), 1..(w * h / 4).max(2)),
+                prop::collection::vec(prop_oneof![8 => 0.05f32..9.0, 1 => Just(0.0f32)], w * h),
+            )
+                .prop_map(move |(runs, depths)| {
+                    let mut f = Frame::new(w as u32, h as u32);
+                    let ids = runs.iter().flat_map(|(id, n)| std::iter::repeat_n(*id, *n));
+                    for (i, id) in f.instance_mut().iter_mut().zip(ids.cycle()) {
+                        *i = id;
+                    }
+                    let miss: Vec<bool> = f.instance().iter().map(|i| *i == MISS).collect();
+                    for ((d, t), m) in f.depth_mut().iter_mut().zip(&depths).zip(&miss) {
+                        *d = if !clean {
+                            *t
+                        } else if *m {
+                            0.0
+                        } else {
+                            t.max(0.05)
+                        };
+                    }
+                    (f, clean)
+                })
+        })
+    }
+
+    /// Pixel boxes per object (the floor's pixels as object 0's).
+    fn boxes(f: &Frame) -> (Vec<Acc>, Vec<u16>) {
+        let w = f.width() as usize;
+        let mut acc = vec![EMPTY; 6];
+        let mut touched = Vec::new();
+        for (i, id) in f.instance().iter().enumerate() {
+            let o = match *id {
+                o if is_object(o) => o,
+                FLOOR => 0,
+                _ => continue,
+            };
+            let a = &mut acc[usize::from(o)];
+            if a.pixels == 0 {
+                touched.push(o);
+            }
+            a.pixels += 1;
+            let (x, y) = ((i % w) as u16, (i / w) as u16);
+            (a.x0, a.x1) = (a.x0.min(x), a.x1.max(x + 1));
+            (a.y0, a.y1) = (a.y0.min(y), a.y1.max(y + 1));
+        }
+        (acc, touched)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(128))]
+
+        /// Summing by runs with the table kept at box corners gives every count, every sum
+        /// (as bit patterns) and every box mean of the whole summed-area table.
+        #[test]
+        fn corner_sums_are_the_whole_tables(fc in frame()) {
+            let (f, clean) = fc;
+            let ch = Channels { channel: &[0, 1, 2, 3, 3, 4], other: 5, floor: 0 };
+            let (mut acc_full, touched) = boxes(&f);
+            let mut acc_boxes = acc_full.clone();
+            let (mut full, mut corners) = (Tables::default(), Tables::default());
+            full.sum_full(&f, &ch, &mut acc_full);
+            corners.sum_boxes((&f, clean), &ch, &mut acc_boxes, &touched);
+            prop_assert_eq!(&full.counts, &corners.counts);
+            prop_assert_eq!(&full.cell_valid, &corners.cell_valid);
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            prop_assert_eq!(bits(&full.cell_sum), bits(&corners.cell_sum));
+            for o in &touched {
+                let (a, b) = (&acc_full[usize::from(*o)], &acc_boxes[usize::from(*o)]);
+                prop_assert_eq!((a.valid, a.depth.to_bits()), (b.valid, b.depth.to_bits()));
+                let bbox = [a.x0, a.y0, a.x1, a.y1];
+                prop_assert_eq!(full.box_mean(bbox).to_bits(), corners.box_mean(bbox).to_bits());
+            }
+        }
+    }
+}
