@@ -446,7 +446,10 @@ impl Encoder {
             // Cell-major writes (sequential), channel-major reads (a 5 KB map, in cache).
             for (p, (cell, d)) in out.chunks_exact_mut(c).zip(obs.cell_depth).enumerate() {
                 let (fracs, depth) = cell.split_at_mut(fractions);
-                for (o, s) in fracs.iter_mut().zip(obs.semantic[p..].iter().step_by(CELLS)) {
+                for (o, s) in fracs
+                    .iter_mut()
+                    .zip(obs.semantic[p..].iter().step_by(CELLS))
+                {
                     *o = f32::from(*s) * SCALE;
                 }
                 depth[0] = d * self.depth_scale;

@@ -405,7 +405,10 @@ mod tests {
     fn auto_update_mode_is_graph_for_compact_and_reforward_for_paper() {
         use agents::Preset;
         assert_eq!(UpdateMode::Auto.resolve(Preset::Compact), UpdateMode::Graph);
-        assert_eq!(UpdateMode::Auto.resolve(Preset::Paper), UpdateMode::Reforward);
+        assert_eq!(
+            UpdateMode::Auto.resolve(Preset::Paper),
+            UpdateMode::Reforward
+        );
         for p in [Preset::Compact, Preset::Paper] {
             assert_eq!(UpdateMode::Graph.resolve(p), UpdateMode::Graph);
             assert_eq!(UpdateMode::Reforward.resolve(p), UpdateMode::Reforward);
