@@ -1,6 +1,7 @@
 //! perception benches: frames/s at 64, 128 and 300 px on a kitchen and a living room (one
 //! thread, and rayon across frames), rays/s, full observation (render + detections +
-//! features), `prepare` per scene, and the prepared-observation lookup of the training loop.
+//! features), `prepare` per scene at 64 and 300 px, and the prepared-observation lookup of the
+//! training loop.
 #![allow(
     missing_docs,
     reason = "criterion's macros generate undocumented items"
@@ -109,19 +110,23 @@ fn observe(c: &mut Criterion) {
     g.finish();
 }
 
+/// `PreparedScene::build` of a whole scene (every state, rayon over states) at 64 px and at
+/// the default 300 px, which is what `objnav prepare` spends its time on.
 fn prepare(c: &mut Criterion) {
     let vocab = Vocabulary::load(&data_dir()).expect("vocabulary");
     let mut g = c.benchmark_group("perception/prepare");
     g.sample_size(10);
     for name in SCENES {
         let scene = real_scene(name);
-        let cfg = PerceptionConfig::with_resolution(64);
-        g.throughput(Throughput::Elements(
-            (scene.grid.len() * 8 * cfg.nav.horizons.len()) as u64,
-        ));
-        g.bench_function(format!("{name}/64px"), |b| {
-            b.iter(|| black_box(PreparedScene::build(&scene, &vocab, &cfg).expect("builds")))
-        });
+        for res in [64u32, 300] {
+            let cfg = PerceptionConfig::with_resolution(res);
+            g.throughput(Throughput::Elements(
+                (scene.grid.len() * 8 * cfg.nav.horizons.len()) as u64,
+            ));
+            g.bench_function(format!("{name}/{res}px"), |b| {
+                b.iter(|| black_box(PreparedScene::build(&scene, &vocab, &cfg).expect("builds")))
+            });
+        }
     }
     g.finish();
 }

@@ -22,12 +22,17 @@
 //!
 //! # Acceleration
 //!
-//! Per frame the boxes are culled against the view frustum and sorted by the smallest depth
-//! any of their points can have. The frame is cut into 8×8-pixel tiles; each tile keeps the
-//! boxes whose bounding sphere meets its sub-frustum, and each ray tests them in depth order
-//! and stops at the first whose depth bound exceeds the best hit. The room shell is hit
-//! analytically. All rays start at the eye, so each box's origin in its own frame is computed
-//! once per frame.
+//! What a pixel shows is defined by a per-ray loop: per frame the boxes are culled against the
+//! view frustum and sorted by the smallest depth any of their points can have; the frame is
+//! cut into 8×8-pixel tiles, each keeping the boxes whose bounding sphere meets its
+//! sub-frustum; a ray starts at its exit from the room shell and tests its tile's boxes in
+//! depth order until one's depth bound is at or beyond its best hit, then descends into open
+//! receptacles. [`BoxScene::render`] computes exactly that, bit for bit, but fast
+//! (`trace.rs`, `tile.rs`): the eye's position in every box is computed once per frame; tile
+//! lists come from per-column and per-row plane masks, narrowed to the tiles a box's image can
+//! touch; and a tile's 64 rays are traced together in branch-free loops over arrays, which the
+//! compiler vectorises. [`BoxScene::cast`], brute force over every box, is the reference the
+//! tests compare against, with the per-ray loop itself (`render/tests.rs`).
 
 use nalgebra::{Point3, Vector3};
 use scene_core::{ObjectType, Scene, SceneObject};

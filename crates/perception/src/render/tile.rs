@@ -11,7 +11,7 @@
               vectorises"
 )]
 
-use super::trace::{Cand, SlabBox};
+use super::trace::{Cand, HIT, OBJECT, PARENT, SlabBox, tagged_object};
 use super::{BoxScene, CEILING, FLOOR, MISS, WALL};
 use crate::camera::Camera;
 
@@ -19,7 +19,6 @@ use crate::camera::Camera;
 pub(super) const SIDE: usize = 8;
 /// Rays per tile.
 pub(super) const N: usize = SIDE * SIDE;
-const NO_PRIM: u32 = u32::MAX;
 
 type Lanes = [f32; N];
 type Masks = [u32; N];
@@ -34,13 +33,10 @@ pub(super) struct Tile {
     d: [Lanes; 3],
     inv: [Lanes; 3],
     inv_ready: bool,
-    /// The best hit so far (the result: depth), the prim hit (`NO_PRIM`: the shell) and its
-    /// object.
+    /// The best hit so far (the result: depth) and the object hit, tagged as by
+    /// [`tagged_object`] (0: the shell).
     pub(super) t: Lanes,
-    best: Masks,
     object: Masks,
-    /// All ones where `best` is an open receptacle with contained boxes.
-    parent: Masks,
     /// The shell: the surface id when one axis's walls are met first by every ray, else
     /// where the rays meet the x and y walls (infinite for never).
     shell_id: Option<u16>,
@@ -63,9 +59,7 @@ impl Default for Tile {
             inv: [[0.0; N]; 3],
             inv_ready: false,
             t: [0.0; N],
-            best: [NO_PRIM; N],
             object: [0; N],
-            parent: [0; N],
             shell_id: None,
             wall_x: [0.0; N],
             wall_y: [0.0; N],
@@ -99,8 +93,7 @@ impl BoxScene {
         }
         tile.inv_ready = false;
         self.shell_tile(cam, tile);
-        tile.best = [NO_PRIM; N];
-        tile.parent = [0; N];
+        tile.object = [0; N];
         let mut tested = false;
         for &ci in with.list {
             let c = &with.cands[ci as usize];
@@ -114,7 +107,7 @@ impl BoxScene {
             candidate_step(c, tile);
             tested = true;
         }
-        if tested && tile.parent.iter().any(|p| *p != 0) {
+        if tested && tile.object.iter().any(|o| o & PARENT != 0) {
             self.descend_tile(with, tile);
         }
         self.ids_tile(tile);
@@ -157,12 +150,13 @@ impl BoxScene {
         }
     }
 
-    /// The open-receptacle descent of [`BoxScene::descend`] for every ray that hit box
-    /// `best[l]` at `t[l]`; rays in the same receptacle are tested together, against the
-    /// contained boxes the tile can reach. Each ray takes at most 4 steps, as there.
+    /// The open-receptacle descent of [`BoxScene::descend`] for every ray that hit a box with
+    /// contained boxes; rays in the same receptacle (the same tagged object) are tested
+    /// together, against the contained boxes the tile can reach. Each ray takes at most 4
+    /// steps, as there.
     fn descend_tile(&self, with: &Against<'_>, tile: &mut Tile) {
         // The rays in receptacles with contained boxes (the others have nothing to descend to).
-        let mut live = tile.parent;
+        let mut live = tile.object.map(|o| mask(o & PARENT != 0));
         // Where each ray leaves its current box (known once it has descended).
         let mut exit = [0.0f32; N];
         let mut exit_known = [0u32; N];
@@ -170,12 +164,13 @@ impl BoxScene {
             let mut todo = live;
             live = [0; N];
             while let Some(first) = todo.iter().position(|m| *m != 0) {
-                let p = tile.best[first];
+                let o = tile.object[first];
                 let mut group = [0u32; N];
                 for l in 0..N {
-                    group[l] = todo[l] & mask(tile.best[l] == p);
+                    group[l] = todo[l] & mask(tile.object[l] == o);
                     todo[l] &= !group[l];
                 }
+                let p = self.prim_of[(o & OBJECT) as usize];
                 let (start, end) = self.prims[p as usize].children;
                 if start == end {
                     continue;
@@ -187,19 +182,17 @@ impl BoxScene {
                 let mut step = Step {
                     t: exit,
                     exit,
-                    prim: [NO_PRIM; N],
                     object: [0; N],
                 };
                 for &ci in &self.children[start as usize..end as usize] {
                     if with.reach[ci as usize / 64] & (1 << (ci % 64)) != 0 {
-                        let object = u32::from(self.prims[ci as usize].object);
+                        let object = tagged_object(&self.prims[ci as usize]);
                         slab_tile(&with.boxes[ci as usize], tile);
-                        step.take(&group, tile, ci, object);
+                        step.take(&group, tile, object);
                     }
                 }
                 for l in 0..N {
-                    let m = group[l] & mask(step.prim[l] != NO_PRIM);
-                    tile.best[l] = (step.prim[l] & m) | (tile.best[l] & !m);
+                    let m = group[l] & mask(step.object[l] != 0);
                     tile.object[l] = (step.object[l] & m) | (tile.object[l] & !m);
                     tile.t[l] = select(m, step.t[l], tile.t[l]);
                     exit[l] = select(m, step.exit[l], exit[l]);
@@ -219,8 +212,8 @@ impl BoxScene {
         if let Some(id) = tile.shell_id {
             let id = u32::from(id);
             for l in 0..N {
-                let hit = mask(tile.best[l] != NO_PRIM);
-                ids[l] = (tile.object[l] & hit) | (id & !hit);
+                let hit = mask(tile.object[l] & HIT != 0);
+                ids[l] = (tile.object[l] & OBJECT & hit) | (id & !hit);
             }
         } else {
             for l in 0..N {
@@ -233,8 +226,8 @@ impl BoxScene {
                 let y_id = (u32::from(CEILING) & rising) | (u32::from(FLOOR) & !rising);
                 let shell = (y_id & on_y) | (u32::from(WALL) & !on_y);
                 let shell = (shell & ok) | (u32::from(MISS) & !ok);
-                let hit = mask(tile.best[l] != NO_PRIM);
-                ids[l] = (tile.object[l] & hit) | (shell & !hit);
+                let hit = mask(tile.object[l] & HIT != 0);
+                ids[l] = (tile.object[l] & OBJECT & hit) | (shell & !hit);
             }
         }
         for l in 0..N {
@@ -243,24 +236,23 @@ impl BoxScene {
     }
 }
 
-/// The nearest contained box of one descent step so far, per ray.
+/// The nearest contained box of one descent step so far, per ray (its tagged object, 0 for
+/// none yet).
 struct Step {
     t: Lanes,
     exit: Lanes,
-    prim: Masks,
     object: Masks,
 }
 
 impl Step {
-    /// Takes prim `prim` (of `object`), whose slab test is in `tile.t0`, `tile.t1`, for the
+    /// Takes the box of tagged `object`, whose slab test is in `tile.t0`, `tile.t1`, for the
     /// rays of `group` it enters first.
-    fn take(&mut self, group: &Masks, tile: &Tile, prim: u32, object: u32) {
+    fn take(&mut self, group: &Masks, tile: &Tile, object: u32) {
         for l in 0..N {
             let (t0, t1) = (tile.t0[l], tile.t1[l]);
             let m = group[l] & mask(t0 <= t1) & mask(t0 > 0.0) & mask(t0 < self.t[l]);
             self.t[l] = select(m, t0, self.t[l]);
             self.exit[l] = select(m, t1, self.exit[l]);
-            self.prim[l] = (prim & m) | (self.prim[l] & !m);
             self.object[l] = (object & m) | (self.object[l] & !m);
         }
     }
@@ -330,9 +322,7 @@ fn candidate_step(c: &Cand, tile: &mut Tile) {
         inv_ready,
         oinv,
         t,
-        best,
         object,
-        parent,
         ..
     } = tile;
     let [i0, i1, i2] = reciprocals(b, d, (inv, inv_ready), oinv);
@@ -340,9 +330,7 @@ fn candidate_step(c: &Cand, tile: &mut Tile) {
         let (t0, t1) = slab_lane(b, [i0[l], i1[l], i2[l]]);
         let m = mask(c.zmin < t[l]) & mask(t0 <= t1) & mask(t0 > 0.0) & mask(t0 < t[l]);
         t[l] = select(m, t0, t[l]);
-        best[l] = (c.prim & m) | (best[l] & !m);
         object[l] = (c.object & m) | (object[l] & !m);
-        parent[l] = (c.parent & m) | (parent[l] & !m);
     }
 }
 

@@ -52,9 +52,8 @@ pub(super) struct SlabBox {
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Cand {
     pub(super) prim: u32,
+    /// The object's index, tagged by [`tagged_object`].
     pub(super) object: u32,
-    /// All ones when the box is an open receptacle with contained boxes, else zero.
-    pub(super) parent: u32,
     /// The smallest depth any point of the box can have.
     pub(super) zmin: f32,
     pub(super) slab: SlabBox,
@@ -214,12 +213,7 @@ impl BoxScene {
             }
             s.cands.push(Cand {
                 prim: pi as u32,
-                object: u32::from(p.object),
-                parent: if p.children.0 == p.children.1 {
-                    0
-                } else {
-                    u32::MAX
-                },
+                object: tagged_object(p),
                 zmin: zc - extent,
                 slab,
                 rel,
@@ -229,6 +223,22 @@ impl BoxScene {
         }
         s.cands.sort_by(|a, b| a.zmin.total_cmp(&b.zmin));
     }
+}
+
+/// Flags of [`Cand::object`] and of a tile's objects: a box was hit; it contains others.
+pub(super) const HIT: u32 = 1 << 30;
+pub(super) const PARENT: u32 = 1 << 31;
+/// The object index under the flags.
+pub(super) const OBJECT: u32 = HIT - 1;
+
+/// Prim `p`'s object index, flagged [`HIT`], and [`PARENT`] when it has contained boxes.
+pub(super) fn tagged_object(p: &super::Prim) -> u32 {
+    let parent = if p.children.0 == p.children.1 {
+        0
+    } else {
+        PARENT
+    };
+    u32::from(p.object) | HIT | parent
 }
 
 /// Whether a box (eye at `origin` in its frame, half extents `half`) comes within 1 cm of
