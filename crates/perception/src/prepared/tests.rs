@@ -272,10 +272,11 @@ fn progress_counts_every_state_whether_built_or_loaded() {
 }
 
 /// Golden prepared files: the FNV-1a digest of the whole file (header, fingerprints and every
-/// state's semantic map, cell depths, context, detections and visible ids) of two real scenes,
-/// one at 64 px (whole tiles only) and one at the default 300 px (a short last tile column
-/// and row), both minted from the files the per-ray renderer wrote before tiles were traced
-/// together: any change to what a prepared state holds changes them. If a change is intended,
+/// state's semantic map, cell depths, context, detections and visible ids) of a small real
+/// kitchen (432 states, counters with things on them) at 64 px (whole tiles only) and at the
+/// default 300 px (a short last tile column and row), both minted from the files the per-ray
+/// renderer wrote before tiles were traced together: any change to what a prepared state
+/// holds changes them. If a change is intended,
 /// measure what it changes over all 120 scenes (`docs/PERFORMANCE.md`, Perception), then
 /// re-mint with `cargo test -p perception --release golden_prepared -- --nocapture`.
 #[test]
@@ -284,7 +285,7 @@ fn golden_prepared_files() {
         scene_core::DataDir::new(ithor_data::shipped().expect("the shipped data")).expect("data");
     let vocab = Vocabulary::load(&data).expect("the vocabulary");
     for (name, res, want) in [
-        ("FloorPlan1", 64, 0xcec9_9e5e_a301_a781u64),
+        ("FloorPlan25", 64, 0xff89_fcbe_0568_e9a6u64),
         ("FloorPlan25", 300, 0x2ada_8f68_3c79_6d66),
     ] {
         let scene = data
