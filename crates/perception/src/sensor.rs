@@ -12,6 +12,19 @@ use crate::render::{BoxScene, FLOOR, Frame, is_object};
 use crate::vocab::Vocabulary;
 use crate::{Camera, PerceptionConfig, Result, VisibilityRule};
 
+/// The object a pixel of instance id `id` counts for when objects are measured: itself, the
+/// floor object's index `floor` for floor pixels, nothing for walls, ceiling and misses.
+#[inline]
+fn measured_id(id: u16, floor: u16) -> Option<u16> {
+    if is_object(id) {
+        Some(id)
+    } else if id == FLOOR {
+        Some(floor)
+    } else {
+        None
+    }
+}
+
 mod tables;
 
 /// Everything needed to observe one scene from any pose; immutable and shareable between
@@ -260,11 +273,7 @@ impl Sensor {
                 let id = row[x];
                 let start = x;
                 x = tables::run_end(row, x, w);
-                let obj = if is_object(id) {
-                    id
-                } else if id == FLOOR {
-                    floor
-                } else {
+                let Some(obj) = measured_id(id, floor) else {
                     continue;
                 };
                 let a = &mut acc[usize::from(obj)];
@@ -295,11 +304,7 @@ impl Sensor {
             let row = y * w;
             for x in 0..w {
                 let id = inst[row + x];
-                let obj = if is_object(id) {
-                    id
-                } else if id == FLOOR {
-                    floor
-                } else {
+                let Some(obj) = measured_id(id, floor) else {
                     continue;
                 };
                 let a = &mut acc[usize::from(obj)];
