@@ -492,6 +492,17 @@ mod tests {
         }
     }
 
+    /// The priors shipped with objnav.
+    fn shipped_priors() -> Arc<Priors> {
+        Arc::new(
+            Priors::load(
+                &scene_core::DataDir::new(ithor_data::shipped().expect("the shipped data"))
+                    .expect("a data folder"),
+            )
+            .expect("the shipped priors"),
+        )
+    }
+
     #[test]
     fn dropout_masks_have_the_configured_rate_and_scale() {
         let mut i = Inputs::zeros(layout(), 50);
@@ -527,13 +538,7 @@ mod tests {
 
     #[test]
     fn cached_target_codes_equal_fresh_ones_and_clones_share_them() {
-        let priors = Arc::new(
-            Priors::load(
-                &scene_core::DataDir::new(ithor_data::shipped().expect("the shipped data"))
-                    .expect("a data folder"),
-            )
-            .expect("the shipped priors"),
-        );
+        let priors = shipped_priors();
         let enc = Encoder::new(priors);
         let twin = enc.clone();
         for t in [ObjectType::Toaster, ObjectType::Laptop, ObjectType::Toaster] {
@@ -557,13 +562,7 @@ mod tests {
 
     #[test]
     fn the_encoder_transposes_the_map_and_appends_the_cosine_column() {
-        let priors = Arc::new(
-            Priors::load(
-                &scene_core::DataDir::new(ithor_data::shipped().expect("the shipped data"))
-                    .expect("a data folder"),
-            )
-            .expect("the shipped priors"),
-        );
+        let priors = shipped_priors();
         let enc = Encoder::new(priors.clone());
         let n = enc.nodes();
         let mut semantic = vec![0u8; (n + 1) * CELLS];
