@@ -325,6 +325,36 @@ fn random_start(graph: &StateGraph, rng: &mut impl Rng) -> AgentState {
     graph.state(graph.id_of(p, Rotation::from_steps(r), 0))
 }
 
+/// How many starts [`generate`] draws for one episode before it gives up on its target.
+const START_DRAWS: usize = 10_000;
+
+/// A uniform start at the first horizon from which `target` is reachable, drawn up to `draws`
+/// times.
+///
+/// # Errors
+/// [`Error::Episodes`] naming the scene and target when no draw could reach it (the scene's
+/// reachable part does not connect to any state that sees the target).
+fn reachable_start(
+    task: &SceneTask,
+    target: ObjectType,
+    d: &Distances,
+    draws: usize,
+    rng: &mut impl Rng,
+) -> Result<AgentState> {
+    for _ in 0..draws {
+        let start = random_start(&task.graph, rng);
+        let id = task.graph.id(&start).expect("sampled from the graph");
+        if d.actions(id).is_some() {
+            return Ok(start);
+        }
+    }
+    Err(Error::Episodes(format!(
+        "{}: no start among {draws} draws reaches a {target}; the scene's grid does not \
+         connect its points to the states that see one",
+        task.id
+    )))
+}
+
 /// Generates a fixed evaluation set: `per_room` episodes for each room type, spread
 /// round-robin over the part's scenes; per episode a target drawn uniformly among the room's
 /// target types present (visible from somewhere) in the scene, and a start uniform over
@@ -334,7 +364,8 @@ fn random_start(graph: &StateGraph, rng: &mut impl Rng) -> AgentState {
 /// so every episode can be solved.
 ///
 /// # Errors
-/// [`Error::Episodes`] when a room type has no usable scene in `tasks`.
+/// [`Error::Episodes`] when a room type has no usable scene in `tasks`, or when 10,000 draws
+/// found no start from which an episode's target is reachable (named with its scene).
 pub fn generate(
     tasks: &[SceneTask],
     targets: &dyn Targets,
@@ -375,14 +406,7 @@ pub fn generate(
             let d = distances
                 .entry((task.id, target))
                 .or_insert_with(|| task.distances(target));
-            let mut start = random_start(&task.graph, &mut rng);
-            for _ in 0..10_000 {
-                let id = task.graph.id(&start).expect("sampled from the graph");
-                if d.actions(id).is_some() {
-                    break;
-                }
-                start = random_start(&task.graph, &mut rng);
-            }
+            let start = reachable_start(task, target, d, START_DRAWS, &mut rng)?;
             episodes.push(Episode {
                 scene: task.id,
                 start: StartPose::of(&start),
@@ -469,6 +493,35 @@ mod tests {
         for _ in 0..50 {
             assert_eq!(a.sample(&tasks, &targets), b.sample(&tasks, &targets));
         }
+    }
+
+    /// Two grid points that do not touch: a target seen only from the second one is
+    /// reachable from half of the starts.
+    fn split_task() -> SceneTask {
+        let pts = vec![GridPoint { x: 0, z: 0 }, GridPoint { x: 3, z: 3 }];
+        let grid = Grid::new(0.25, pts).unwrap();
+        let graph = Arc::new(StateGraph::build(&grid, &NavConfig::default()).unwrap());
+        let states = (0..8)
+            .map(|r| graph.id_of(1, Rotation::from_steps(r), 0))
+            .collect();
+        let vis = vec![(0, ObjectType::Toaster, states)];
+        SceneTask::new(SceneId::new(1).unwrap(), graph, vis)
+    }
+
+    #[test]
+    fn starts_are_drawn_where_the_target_is_reachable_or_the_scene_is_named() {
+        let t = split_task();
+        let d = t.distances(ObjectType::Toaster);
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..50 {
+            let s = reachable_start(&t, ObjectType::Toaster, &d, 64, &mut rng).unwrap();
+            let id = t.graph.id(&s).unwrap();
+            assert!(d.actions(id).is_some(), "{s:?} cannot reach the toaster");
+        }
+        let e = reachable_start(&t, ObjectType::Toaster, &d, 0, &mut rng)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("FloorPlan1") && e.contains("Toaster"), "{e}");
     }
 
     #[test]
