@@ -277,6 +277,96 @@ impl Default for EvalSection {
     }
 }
 
+/// One dotted override of a configuration field, `key=value` (`objnav train --set`, the axes
+/// of a sweep): `a3c.lr=4e-3`, `model.kind=gcn`, `scenes.train=["FloorPlan1","FloorPlan2"]`.
+///
+/// The value is read as a TOML value; one that is not (a bare word such as `gcn`) is a
+/// string. Setting `reward.kind` replaces the whole `[reward]` table by that kind's defaults,
+/// so [`RunConfig::apply`] applies every `….kind` override before the others.
+///
+/// ```
+/// use trainer::config::{Override, RunConfig};
+/// let sets: Vec<Override> = ["reward.k=0.2", "reward.kind=depth", "a3c.lr=4e-3"]
+///     .iter()
+///     .map(|s| s.parse())
+///     .collect::<Result<_, _>>()?;
+/// let cfg = RunConfig::default().apply(&sets)?;
+/// assert_eq!(cfg.a3c.lr, 4e-3);
+/// assert!(cfg.to_toml().contains("kind = \"depth\""));
+/// assert!(cfg.to_toml().contains("k = 0.2"));
+/// // An unknown field is an error that names it and lists the section's fields.
+/// let e = RunConfig::default().apply(&["a3c.lrr=1".parse()?]).unwrap_err();
+/// assert!(e.to_string().contains("a3c.lrr") && e.to_string().contains("lr"));
+/// # Ok::<(), trainer::Error>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Override {
+    /// The dotted field name.
+    pub key: String,
+    /// The new value.
+    pub value: toml::Value,
+}
+
+impl Override {
+    /// An override of `key` with `value`.
+    pub fn new(key: impl Into<String>, value: toml::Value) -> Override {
+        Override {
+            key: key.into(),
+            value,
+        }
+    }
+
+    /// The value as it would be written after `=` (strings without quotes), for run names.
+    pub fn value_text(&self) -> String {
+        match &self.value {
+            toml::Value::String(s) => s.clone(),
+            v => v.to_string(),
+        }
+    }
+
+    fn sets_kind(&self) -> bool {
+        self.key == "kind" || self.key.ends_with(".kind")
+    }
+}
+
+impl std::str::FromStr for Override {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Override> {
+        let (key, value) = s.split_once('=').ok_or_else(|| {
+            Error::Config(format!(
+                "--set {s}: expected KEY=VALUE, such as a3c.lr=4e-3"
+            ))
+        })?;
+        let key = key.trim();
+        if key.is_empty() || key.split('.').any(str::is_empty) {
+            return Err(Error::Config(format!(
+                "--set {s}: `{key}` is not a dotted field name (such as a3c.lr)"
+            )));
+        }
+        Ok(Override::new(key, parse_value(value.trim())))
+    }
+}
+
+impl std::fmt::Display for Override {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}={}", self.key, self.value)
+    }
+}
+
+/// The fields of a table, for error messages.
+fn field_list(t: &toml::Table) -> String {
+    t.keys().map(String::as_str).collect::<Vec<_>>().join(", ")
+}
+
+/// A TOML value, or the text as a string when it is none.
+fn parse_value(text: &str) -> toml::Value {
+    toml::from_str::<toml::Table>(&format!("v = {text}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(text.to_owned()))
+}
+
 impl RunConfig {
     /// Reads a TOML configuration.
     ///
@@ -300,6 +390,101 @@ impl RunConfig {
             return Err(Error::NotARun(run.to_owned()));
         }
         Self::load(&path)
+    }
+
+    /// The configuration with `sets` applied (every `….kind` first, then the rest in order) and
+    /// validated.
+    ///
+    /// # Errors
+    /// [`Error::Config`] naming the key: an unknown field (with the section's fields listed), a
+    /// value of the wrong type, an unknown reward kind, or a configuration that fails
+    /// [`RunConfig::validate`].
+    pub fn apply(mut self, sets: &[Override]) -> Result<RunConfig> {
+        let (kinds, rest): (Vec<&Override>, Vec<&Override>) =
+            sets.iter().partition(|o| o.sets_kind());
+        for o in kinds.into_iter().chain(rest) {
+            self.set(o)?;
+        }
+        self.validate()?;
+        Ok(self)
+    }
+
+    /// Applies one override (not validated: see [`RunConfig::apply`]).
+    ///
+    /// # Errors
+    /// As [`RunConfig::apply`].
+    pub fn set(&mut self, o: &Override) -> Result<()> {
+        let bad = |why: String| Error::Config(format!("{}: {why}", o.key));
+        if o.key == "reward.kind" {
+            let kind = o
+                .value
+                .as_str()
+                .ok_or_else(|| bad("a reward kind is a name, such as depth".into()))?;
+            self.reward = reward_shaping::reward_kind(kind)
+                .ok_or_else(|| {
+                    bad(format!(
+                        "unknown reward kind `{kind}` ({})",
+                        reward_shaping::kind_names().join(", ")
+                    ))
+                })?
+                .default_config();
+            return Ok(());
+        }
+        let mut root = toml::Value::try_from(&*self).map_err(|e| bad(e.to_string()))?;
+        let segments: Vec<&str> = o.key.split('.').collect();
+        let (last, parents) = segments
+            .split_last()
+            .ok_or_else(|| bad("empty key".into()))?;
+        let mut table = root
+            .as_table_mut()
+            .ok_or_else(|| bad("the configuration is no table".into()))?;
+        let mut path = String::new();
+        for seg in parents {
+            let fields = field_list(table);
+            let at = if path.is_empty() {
+                "the configuration".to_owned()
+            } else {
+                format!("[{path}]")
+            };
+            let next = table
+                .get_mut(*seg)
+                .ok_or_else(|| bad(format!("{at} has no section `{seg}` (it has {fields})")))?;
+            if !path.is_empty() {
+                path.push('.');
+            }
+            path.push_str(seg);
+            table = next
+                .as_table_mut()
+                .ok_or_else(|| bad(format!("`{path}` is a value, not a section")))?;
+        }
+        let at = if path.is_empty() {
+            "the configuration".to_owned()
+        } else {
+            format!("[{path}]")
+        };
+        let old = table.get(*last).ok_or_else(|| {
+            bad(format!(
+                "{at} has no field `{last}` (it has {})",
+                field_list(table)
+            ))
+        })?;
+        if old.is_table() {
+            return Err(bad(format!(
+                "`{}` is a section; set one of its fields ({})",
+                o.key,
+                old.as_table().map(field_list).unwrap_or_default()
+            )));
+        }
+        // A whole number where the field holds a float.
+        let value = match (old, &o.value) {
+            (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(*i as f64),
+            _ => o.value.clone(),
+        };
+        table.insert((*last).to_owned(), value);
+        *self = root
+            .try_into()
+            .map_err(|e: toml::de::Error| bad(format!("{} ({})", e.message(), o.value)))?;
+        Ok(())
     }
 
     /// The configuration as TOML.
@@ -432,6 +617,90 @@ mod tests {
         c.validate().unwrap();
         let back: RunConfig = toml::from_str(&c.to_toml()).unwrap();
         assert_eq!(back, c);
+    }
+
+    /// Every hyper-parameter of the reference's A3C (SAVN / MJOLNIR / RS `main.py`,
+    /// `utils/flag_parser.py`, `optimizers/shared_adam.py`, `runners/*_val.py`; docs/PROTOCOL.md
+    /// §3) against the value written here from those sources, not from the defaults, so a
+    /// changed default fails by name.
+    #[test]
+    fn defaults_are_the_reference_hyper_parameters() {
+        let c = RunConfig::default();
+        let a = c.a3c;
+        let floats: [(&str, f64, f64); 9] = [
+            ("gamma", f64::from(a.gamma), 0.99),
+            ("tau (GAE)", f64::from(a.tau), 1.0),
+            ("beta (entropy)", f64::from(a.entropy), 0.01),
+            ("value-loss coefficient", f64::from(a.value), 0.5),
+            ("lr", a.lr, 1e-4),
+            ("Adam eps", f64::from(a.adam_eps), 1e-3),
+            ("Adam beta1", f64::from(a.beta1), 0.9),
+            ("Adam beta2", f64::from(a.beta2), 0.999),
+            ("clip_grad_norm", f64::from(a.max_grad_norm), 100.0),
+        ];
+        for (name, ours, reference) in floats {
+            assert!(
+                (ours - reference).abs() <= 1e-6 * reference.abs().max(1e-3),
+                "{name}: default {ours}, the reference's {reference}"
+            );
+        }
+        assert!(a.amsgrad, "the reference's SharedAdam uses AMSGrad");
+        assert!(!a.clip_savn, "the reference does not clip SAVN's gradients");
+        assert_eq!(a.rollout, 50, "num_steps");
+        assert_eq!(a.envs_per_worker, 1, "one environment per worker");
+        let l = c.train.limits;
+        assert_eq!(
+            (l.train, l.eval, l.eval_living_room),
+            (30, 100, 200),
+            "step caps: training, evaluation, living-room evaluation"
+        );
+        assert_eq!(c.eval.per_room, 250, "episodes replayed per room type");
+    }
+
+    #[test]
+    fn dotted_overrides_set_fields_and_name_what_is_wrong() {
+        let set = |items: &[&str]| {
+            let sets: Vec<Override> = items.iter().map(|s| s.parse().unwrap()).collect();
+            RunConfig::default().apply(&sets)
+        };
+        let c = set(&[
+            "model.kind=gcn",
+            "train.seed=7",
+            "a3c.max_grad_norm=40",
+            "scenes.train=[\"FloorPlan2\", \"FloorPlan3\"]",
+            "eval.greedy=true",
+        ])
+        .unwrap();
+        assert_eq!(c.model.kind, ModelKind::Gcn);
+        assert_eq!(c.train.seed, 7);
+        assert!(
+            (c.a3c.max_grad_norm - 40.0).abs() < 1e-6,
+            "an integer for a float"
+        );
+        assert_eq!(c.scenes.train.len(), 2);
+        assert!(c.eval.greedy);
+        // The reward kind goes first, whatever the order, and resets the section.
+        let c = set(&["reward.k=0.3", "reward.kind=area"]).unwrap();
+        assert!(c.to_toml().contains("kind = \"area\"") && c.to_toml().contains("k = 0.3"));
+        for (items, needle) in [
+            (&["a3c.lrr=1"][..], "[a3c] has no field `lrr`"),
+            (&["a3cc.lr=1"][..], "has no section `a3cc`"),
+            (&["a3c.lr.x=1"][..], "`a3c.lr` is a value"),
+            (&["a3c=1"][..], "`a3c` is a section"),
+            (&["model.kind=gnc"][..], "model.kind"),
+            (&["reward.kind=shiny"][..], "unknown reward kind `shiny`"),
+            (&["a3c.rollout=0"][..], "a3c.rollout"),
+            (&["a3c.workers=\"two\""][..], "a3c.workers"),
+        ] {
+            let e = set(items).expect_err(items[0]).to_string();
+            assert!(e.contains(needle), "{items:?}: {e}");
+        }
+        for bad in ["a3c.lr", "=1", "a..b=1"] {
+            assert!(bad.parse::<Override>().is_err(), "{bad}");
+        }
+        let o: Override = "reward.kind=depth".parse().unwrap();
+        assert_eq!(o.value_text(), "depth");
+        assert_eq!(o.to_string(), "reward.kind=\"depth\"");
     }
 
     /// The documented configurations in `configs/` stay valid, and `reference.toml` lists

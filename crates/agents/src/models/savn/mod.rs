@@ -321,3 +321,27 @@ impl ModelConfig for SavnConfig {
         model.config()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// SAVN's schedule and sizes against the reference's flags (`utils/flag_parser.py` and
+    /// `models/savn.py` at SAVN `0ce9300`; docs/PROTOCOL.md §4), written from those sources.
+    #[test]
+    fn the_paper_preset_is_the_reference_savn() {
+        let c = SavnConfig::paper();
+        assert_eq!(c.window, 6, "num_steps of the inner loop");
+        assert_eq!(c.tcn_hidden, 10, "the loss network's first block");
+        assert_eq!(c.gradient_limit, 4, "gradient_limit");
+        assert!((c.inner_lr - 1e-4).abs() < 1e-12, "inner_lr");
+        assert_eq!(c.base.hidden, 512, "hidden_state_sz");
+        assert!((c.base.visual.dropout - 0.25).abs() < 1e-12, "dropout_rate");
+        // The compact preset keeps the schedule and changes only the policy's sizes.
+        let compact = SavnConfig::compact();
+        assert_eq!(
+            (compact.window, compact.gradient_limit, compact.tcn_hidden),
+            (6, 4, 10)
+        );
+    }
+}
