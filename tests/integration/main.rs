@@ -5,6 +5,8 @@
 )]
 
 mod baselines;
+#[cfg(feature = "wgpu")]
+mod devices;
 mod golden;
 mod pipeline;
 mod scenes;

@@ -9,7 +9,6 @@
 
 use std::path::{Path, PathBuf};
 
-use agents::burn::prelude::*;
 use agents::burn::tensor::activation::softmax;
 use agents::{
     ActorCritic, AnyModel, Encoder, Inputs, Priors, RecurrentState, TargetCode, sample_actions,
@@ -381,7 +380,7 @@ pub fn evaluate_run(
     let cfg = with_overrides(RunConfig::load_run(run)?, overrides)?;
     let found = checkpoint::latest(run)?
         .ok_or_else(|| Error::Checkpoint(format!("{}: no checkpoint", run.display())))?;
-    let device = Device::flex();
+    let device = overrides.device.device()?;
     let (model, _) = agents::checkpoint::load_kind(&found.model(), cfg.model.kind, &device)?;
     let priors = std::sync::Arc::new(Priors::load(data)?);
     let encoder = Encoder::for_config(priors, &model.config());
@@ -504,6 +503,8 @@ pub struct EvalOverrides {
     pub path_metric: Option<PathMetric>,
     /// Name of the result file (without `.json`).
     pub name: Option<String>,
+    /// Where the network runs (`--device`); the checkpoint loads on any device.
+    pub device: crate::compute::Compute,
 }
 
 /// What a run folder holds: its checkpoints and its evaluation results ([`list_run`]).

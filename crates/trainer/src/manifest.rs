@@ -41,6 +41,8 @@ pub struct Provenance {
     pub data_checksum: Option<String>,
     /// The command line; empty: this process's (`std::env::args`).
     pub command_line: Vec<String>,
+    /// Where the networks run (`--device`); recorded in the session.
+    pub compute: crate::compute::Compute,
 }
 
 /// `RUN/manifest.json`.
@@ -185,6 +187,9 @@ pub struct Session {
     pub worker_seeds: Vec<u64>,
     /// objnav's version and git revision (`0.1.0 (1a2b3c4)`).
     pub build: String,
+    /// The device its networks ran on (`cpu`, `wgpu`, `cuda`; older manifests lack it).
+    #[serde(default)]
+    pub device: crate::compute::Compute,
 }
 
 impl Manifest {
@@ -256,6 +261,7 @@ impl Manifest {
             command_line,
             worker_seeds: s.worker_seeds,
             build: format!("{OBJNAV_VERSION} ({GIT_REVISION})"),
+            device: s.provenance.compute,
         });
     }
 
@@ -425,6 +431,7 @@ mod tests {
         let prov = Provenance {
             data_checksum: Some("ithor-data:0123".into()),
             command_line: vec!["objnav".into(), "train".into()],
+            compute: crate::compute::Compute::Cpu,
         };
         let start = |from, resumed| SessionStart {
             cfg: &cfg,
@@ -456,6 +463,7 @@ mod tests {
         assert_eq!(m.data.checksum, "ithor-data:0123");
         assert_eq!(m.command_line, ["objnav", "train"]);
         assert_eq!(m.seeds.workers, [1, 2]);
+        assert_eq!(s.device, crate::compute::Compute::Cpu);
         assert_eq!(
             toml::from_str::<RunConfig>(&m.config).unwrap(),
             RunConfig::default()
@@ -465,5 +473,6 @@ mod tests {
         // Older or partial manifests read with defaults.
         let old: Manifest = serde_json::from_str(r#"{"sessions": [{"started": "x"}]}"#).unwrap();
         assert_eq!(old.sessions[0].episodes_to, None);
+        assert_eq!(old.sessions[0].device, crate::compute::Compute::Cpu);
     }
 }
