@@ -150,6 +150,10 @@ pub struct A3cSection {
     pub beta2: f32,
     /// AMSGrad.
     pub amsgrad: bool,
+    /// Where Adam adds ε: `corrected` (after the bias correction, burn's and PyTorch's Adam)
+    /// or `reference` (before it, the reference's `SharedAdam`; a larger effective ε for the
+    /// first few thousand updates, see [`crate::optim`]).
+    pub adam_eps_placement: crate::optim::EpsPlacement,
     /// How an update gets its gradients: `graph` (act with the autodiff graph kept and
     /// back-propagate through the acting pass, as the reference's PyTorch loop does),
     /// `reforward` (act with an inference copy, then re-run the rollout with autodiff in one
@@ -207,6 +211,7 @@ impl Default for A3cSection {
             beta1: 0.9,
             beta2: 0.999,
             amsgrad: true,
+            adam_eps_placement: crate::optim::EpsPlacement::Corrected,
             update: UpdateMode::Auto,
         }
     }

@@ -25,14 +25,17 @@
 //! ```
 
 pub mod checkpoint;
+pub mod compute;
 pub mod config;
 mod error;
 pub mod eval;
 pub mod grads;
 pub use nav_env::io;
 pub mod manifest;
+pub mod optim;
 pub mod rollout;
 pub mod setup;
+pub mod sweep;
 pub mod train;
 
 pub use error::{Error, Result};

@@ -23,7 +23,7 @@ use std::sync::mpsc;
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
-use agents::burn::optim::{AdamConfig, ModuleOptimizer};
+use agents::burn::optim::ModuleOptimizer;
 use agents::burn::prelude::*;
 use agents::{AnyModel, Encoder, Priors};
 use nav_env::SceneSet;
@@ -291,6 +291,8 @@ fn run(
 ) -> Result<TrainReport> {
     let started = Instant::now();
     let resume = state.is_some();
+    // Opened before anything is written, so a missing backend leaves no run folder behind.
+    let device = provenance.compute.device()?;
     std::fs::create_dir_all(out).map_err(Error::io(out))?;
     write_atomic(&out.join("config.toml"), cfg.to_toml().as_bytes())?;
     let from = state.as_ref().map_or(0, |s| s.state.episodes);
@@ -308,7 +310,7 @@ fn run(
         resumed: resume,
     });
     manifest.save(out)?;
-    let outcome = run_session(cfg, state, data, out, started, progress_to);
+    let outcome = run_session(cfg, state, data, out, device, started, progress_to);
     let (to, error) = match &outcome {
         Ok(r) => (r.episodes, None),
         Err(e) => {
@@ -331,6 +333,7 @@ fn run_session(
     state: Option<checkpoint::Found>,
     data: &DataDir,
     out: &Path,
+    device: Device,
     started: Instant,
     progress_to: &dyn Progress,
 ) -> Result<TrainReport> {
@@ -338,7 +341,7 @@ fn run_session(
     let priors = Arc::new(Priors::load(data)?);
     let reward = reward_for(&cfg, data)?;
     let scenes = load_scenes(&cfg, data, &cfg.scenes.train_scenes(), progress_to)?;
-    let device = Device::flex().autodiff();
+    let device = device.autodiff();
     let (model, opt, mut progress) = match &state {
         Some(s) => checkpoint::load(s, &device, &cfg)?,
         None => {
@@ -468,12 +471,14 @@ fn spawn_and_monitor(
 
 /// The shared optimiser: Adam with the run's settings (AMSGrad, ε = 1e-3 by default).
 pub(crate) fn adam_for(cfg: &RunConfig) -> ModuleOptimizer {
-    AdamConfig::new()
-        .with_beta_1(cfg.a3c.beta1)
-        .with_beta_2(cfg.a3c.beta2)
-        .with_epsilon(cfg.a3c.adam_eps)
-        .with_amsgrad(cfg.a3c.amsgrad)
-        .init()
+    let a = &cfg.a3c;
+    crate::optim::adam(
+        a.beta1,
+        a.beta2,
+        a.adam_eps,
+        a.amsgrad,
+        a.adam_eps_placement,
+    )
 }
 
 pub(crate) fn scalar(t: &Tensor<1>) -> f32 {
