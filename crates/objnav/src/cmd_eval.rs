@@ -97,6 +97,10 @@ pub(crate) struct Args {
     /// instead of evaluating.
     #[arg(long)]
     list: bool,
+    /// Where the network runs: cpu, or wgpu / cuda in a build with that cargo feature (a
+    /// checkpoint loads on any device).
+    #[arg(long, default_value = "cpu", value_parser = crate::cmd_train::device_values())]
+    device: trainer::compute::Compute,
 }
 
 /// Runs `objnav eval`.
@@ -121,6 +125,7 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
         seed: args.seed,
         path_metric: args.metres.then_some(PathMetric::Metres),
         name: None,
+        device: args.device,
     };
     let progress = Reporter::new(args.quiet);
     let mut stdout = std::io::stdout().lock();

@@ -7,7 +7,8 @@ use agents::{ModelKind, Preset};
 use anyhow::Context as _;
 use clap::builder::TypedValueParser as _;
 use scene_core::SceneId;
-use trainer::config::RunConfig;
+use trainer::compute::Compute;
+use trainer::config::{Override, RunConfig};
 
 use crate::data::Data;
 use crate::progress::Reporter;
@@ -72,6 +73,34 @@ pub(crate) struct Args {
     /// Print the resolved configuration as TOML and exit without training.
     #[arg(long)]
     print_config: bool,
+    /// Set any configuration field by its dotted name, after --config and the flags above:
+    /// `--set a3c.lr=4e-3 --set reward.kind=depth` (a value is TOML, or a bare word as a
+    /// string; `reward.kind` resets the reward to that kind's defaults and applies first).
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = override_value)]
+    set: Vec<Override>,
+    /// Where the networks run: cpu (burn's flex backend), or wgpu / cuda in a build with that
+    /// cargo feature. Not part of the run's configuration: a run may be resumed or evaluated
+    /// on another device.
+    #[arg(long, default_value = "cpu", value_parser = device_values())]
+    device: Compute,
+}
+
+/// Parses one `--set KEY=VALUE`.
+fn override_value(s: &str) -> Result<Override, String> {
+    s.parse::<Override>().map_err(|e| e.to_string())
+}
+
+/// The possible values of `--device`, with what each needs.
+pub(crate) fn device_values() -> impl clap::builder::TypedValueParser<Value = Compute> {
+    clap::builder::PossibleValuesParser::new(Compute::ALL.map(|c| {
+        let help = match c {
+            Compute::Cpu => "burn's flex backend on the CPU",
+            Compute::Wgpu => "burn's wgpu backend (a build with --features wgpu)",
+            Compute::Cuda => "burn's CUDA backend on GPU 0 (a build with --features cuda)",
+        };
+        clap::builder::PossibleValue::new(c.name()).help(help)
+    }))
+    .try_map(|s| s.parse::<Compute>().map_err(|e| e.to_string()))
 }
 
 /// The possible values of `--model`, with their help, from agents' table of models.
@@ -146,8 +175,7 @@ pub(crate) fn config(args: &Args) -> anyhow::Result<RunConfig> {
     if args.quiet {
         cfg.train.progress = false;
     }
-    cfg.validate()?;
-    Ok(cfg)
+    Ok(cfg.apply(&args.set)?)
 }
 
 /// Runs `objnav train`.
@@ -167,7 +195,8 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
             || args.envs.is_some()
             || !args.scenes.is_empty()
             || args.resolution.is_some()
-            || args.prepared.is_some();
+            || args.prepared.is_some()
+            || !args.set.is_empty();
         anyhow::ensure!(
             !others,
             "--resume continues a run with its saved configuration; only --episodes, --log-every, --checkpoint-every, --quiet and --out go with it"
@@ -184,7 +213,7 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
             data,
             &out_dir,
             &overrides,
-            &provenance(data),
+            &provenance(data, args.device),
             &progress,
         )
         .with_context(|| format!("resuming {}", out_dir.display()))?
@@ -192,8 +221,14 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
         let cfg = config(&args)?;
         let progress = Reporter::new(!cfg.train.progress);
         let data = data.get()?;
-        trainer::train::train_with(&cfg, data, &out_dir, &provenance(data), &progress)
-            .with_context(|| format!("training into {}", out_dir.display()))?
+        trainer::train::train_with(
+            &cfg,
+            data,
+            &out_dir,
+            &provenance(data, args.device),
+            &progress,
+        )
+        .with_context(|| format!("training into {}", out_dir.display()))?
     };
     let mut out = std::io::stdout().lock();
     writeln!(
@@ -209,7 +244,7 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
     writeln!(out, "checkpoint: {}", report.checkpoint.display())?;
     drop(out);
     if args.eval {
-        evaluate_and_plot(&out_dir, data, args.quiet)?;
+        evaluate_and_plot(&out_dir, data, args.device, args.quiet)?;
     }
     Ok(())
 }
@@ -217,12 +252,16 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
 /// The run manifest's provenance: the shipped data is named by its archive id (its cache
 /// folder is named so and was checked when unpacked); other data folders get the trainer's
 /// digest of their file list.
-fn provenance(data: &scene_core::DataDir) -> trainer::manifest::Provenance {
+pub(crate) fn provenance(
+    data: &scene_core::DataDir,
+    compute: Compute,
+) -> trainer::manifest::Provenance {
     let id = ithor_data::archive_id();
     let shipped = data.root().file_name().is_some_and(|n| n == id);
     trainer::manifest::Provenance {
         data_checksum: shipped.then(|| format!("ithor-data:{id}")),
         command_line: std::env::args().collect(),
+        compute,
     }
 }
 
@@ -233,9 +272,17 @@ fn saved_progress(out: &std::path::Path) -> bool {
 }
 
 /// `train --eval`: the final checkpoint on the run's evaluation set, its table, and the curves.
-fn evaluate_and_plot(run: &std::path::Path, data: &Data, quiet: bool) -> anyhow::Result<()> {
+fn evaluate_and_plot(
+    run: &std::path::Path,
+    data: &Data,
+    device: Compute,
+    quiet: bool,
+) -> anyhow::Result<()> {
     let progress = Reporter::new(quiet);
-    let overrides = trainer::eval::EvalOverrides::default();
+    let overrides = trainer::eval::EvalOverrides {
+        device,
+        ..trainer::eval::EvalOverrides::default()
+    };
     let (report, path) = trainer::eval::evaluate_run(run, data.get()?, None, &overrides, &progress)
         .with_context(|| format!("evaluating {}", run.display()))?;
     let mut out = std::io::stdout().lock();

@@ -7,6 +7,7 @@
 //! objnav prepare --resolution 128                 render and store every state
 //! objnav train --model mjolnir-o --reward depth --out runs/x
 //! objnav eval runs/x                               SR, SPL, L>=5 on the test episodes
+//! objnav sweep sweeps/rewards.toml --jobs 2        a grid of runs, restartable
 //! objnav plot runs/x-seed1 runs/x-seed2 --out fig  learning curves, PNG and SVG
 //! ```
 //!
@@ -32,6 +33,7 @@ mod cmd_eval;
 mod cmd_plot;
 mod cmd_prepare;
 mod cmd_render;
+mod cmd_sweep;
 mod cmd_train;
 mod data;
 mod map;
@@ -77,6 +79,8 @@ enum Command {
     Train(cmd_train::Args),
     /// Evaluate trained runs: SR and SPL, all episodes and L >= 5, per room type.
     Eval(cmd_eval::Args),
+    /// Train a grid of runs over configuration fields (restartable; --jobs, --shard, --slurm).
+    Sweep(cmd_sweep::Args),
     /// Write a fixed, seeded episode file.
     Episodes(cmd_episodes::Args),
     /// Print a shell completion script (e.g. `objnav completions bash > /etc/bash_completion.d/objnav`).
@@ -161,6 +165,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Prepare(args) => cmd_prepare::run(args, &data),
         Command::Train(args) => cmd_train::run(args, &data),
         Command::Eval(args) => cmd_eval::run(args, &data),
+        Command::Sweep(args) => cmd_sweep::run(args, &data),
         Command::Episodes(args) => cmd_episodes::run(args, &data),
         Command::Completions { shell } => {
             use clap::CommandFactory as _;

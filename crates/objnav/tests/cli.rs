@@ -332,3 +332,101 @@ fn completions_cover_every_command() {
     let o = objnav(&["completions", "tcsh"]);
     assert!(!o.status.success());
 }
+
+#[test]
+fn a_sweep_trains_its_grid_skips_what_is_done_and_writes_a_slurm_array() {
+    let dir = tempfile::tempdir().unwrap();
+    let quick = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/quick.toml");
+    let out = dir.path().join("runs");
+    let sweep = dir.path().join("grid.toml");
+    std::fs::write(
+        &sweep,
+        format!(
+            "base = {quick:?}\nout = {out:?}\n[set]\n\"train.episodes\" = 40\n\
+             \"a3c.workers\" = 1\n\"train.checkpoint_every\" = 20\n\"scenes.prepared_dir\" = {:?}\n\
+             \"eval.per_room\" = 4\n[axes]\n\"reward.kind\" = [\"binary\", \"area\"]\n\
+             \"train.seed\" = [1, 2]\n",
+            dir.path().join("prepared")
+        ),
+    )
+    .unwrap();
+    let sweep_s = sweep.to_str().unwrap();
+    let stdout = |o: &Output| String::from_utf8_lossy(&o.stdout).into_owned();
+
+    let o = objnav(&["sweep", sweep_s, "--dry-run"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(stdout(&o).matches(" new ").count(), 4, "{}", stdout(&o));
+    let o = objnav(&["sweep", sweep_s, "--jobs", "2", "--eval", "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("all 4 runs done"), "{}", stdout(&o));
+    let run = out.join("reward.kind=area,train.seed=2");
+    assert!(run.join("checkpoints/latest.json").is_file());
+    assert!(std::fs::read_dir(run.join("eval")).unwrap().count() >= 1);
+    let saved = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    assert!(saved.contains("kind = \"area\"") && saved.contains("seed = 2"));
+
+    // Run again: everything is done; shard 1/2 holds runs 1 and 3.
+    let o = objnav(&["sweep", sweep_s, "--shard", "1/2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let said = stdout(&o);
+    assert_eq!(said.matches("done before, skipped").count(), 2, "{said}");
+    assert!(said.contains("binary,train.seed=2") && said.contains("area,train.seed=2"));
+
+    // Oversubscribing the cores is refused before anything runs.
+    let o = objnav(&["sweep", sweep_s, "--jobs", "100000"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("a3c.workers"), "{}", stderr(&o));
+
+    let script = dir.path().join("grid.sbatch");
+    let o = objnav(&[
+        "sweep",
+        sweep_s,
+        "--slurm",
+        script.to_str().unwrap(),
+        "--tasks",
+        "3",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&script).unwrap();
+    assert!(text.contains("#SBATCH --array=0-2"), "{text}");
+    assert!(
+        text.contains("--shard \"${SLURM_ARRAY_TASK_ID}/3\""),
+        "{text}"
+    );
+    assert!(out.join("slurm").is_dir());
+
+    // A bad axis fails at once, naming the run and the field.
+    std::fs::write(&sweep, "[axes]\n\"a3c.lrr\" = [1, 2]\n").unwrap();
+    let o = objnav(&["sweep", sweep_s, "--dry-run"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("lrr"), "{}", stderr(&o));
+}
+
+#[test]
+fn train_set_overrides_any_field_and_names_a_bad_one() {
+    let o = objnav(&[
+        "train",
+        "--print-config",
+        "--set",
+        "a3c.lr=0.004",
+        "--set",
+        "reward.kind=depth",
+        "--set",
+        "reward.k=0.25",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("lr = 0.004") && text.contains("k = 0.25"),
+        "{text}"
+    );
+    let o = objnav(&["train", "--print-config", "--set", "train.sed=2"]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("[train] has no field `sed`"),
+        "{}",
+        stderr(&o)
+    );
+    let o = objnav(&["train", "--print-config", "--set", "nothing"]);
+    assert!(stderr(&o).contains("KEY=VALUE"), "{}", stderr(&o));
+}

@@ -1,0 +1,529 @@
+//! Sweeps: a grid of training runs over dotted configuration fields, planned here and run by
+//! `objnav sweep`, on one machine (`--jobs`) or as a Slurm array (`--shard`, `--slurm`).
+//!
+//! A sweep file is TOML:
+//!
+//! ```toml
+//! base = "../configs/quick.toml"   # optional, relative to the sweep file; default: the defaults
+//! out = "runs/rewards"             # optional, relative to the working folder
+//!
+//! [set]                            # overrides of every run
+//! "train.episodes" = 2000
+//!
+//! [axes]                           # the grid: every combination of the values
+//! "reward.kind" = ["binary", "depth"]
+//! "train.seed" = [1, 2, 3]
+//! ```
+//!
+//! Axes are taken in the order of their keys (alphabetical), the last varying fastest; each
+//! run's folder under `out` is named by its axis values (`reward.kind=depth,train.seed=2`).
+//! Every run's configuration is built and validated before any run starts.
+//!
+//! ```
+//! use trainer::sweep::{Shard, Sweep};
+//! let sweep = Sweep::parse(
+//!     "out = \"runs/demo\"\n[set]\n\"train.episodes\" = 100\n\
+//!      [axes]\n\"reward.kind\" = [\"binary\", \"depth\"]\n\"train.seed\" = [1, 2, 3]\n",
+//!     std::path::Path::new("."),
+//! )?;
+//! let runs = sweep.runs()?;
+//! assert_eq!(runs.len(), 6);
+//! assert_eq!(runs[1].name, "reward.kind=binary,train.seed=2");
+//! assert_eq!(runs[5].config.train.seed, 3);
+//! // Shard 1 of 4 takes every fourth run, starting at the second.
+//! let shard: Shard = "1/4".parse()?;
+//! let mine: Vec<usize> = runs.iter().filter(|r| shard.contains(r.index)).map(|r| r.index).collect();
+//! assert_eq!(mine, [1, 5]);
+//! # Ok::<(), trainer::Error>(())
+//! ```
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+use serde::Deserialize;
+
+use crate::config::{Override, RunConfig};
+use crate::{Error, Result};
+
+/// The sweep file as written.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SweepFile {
+    base: Option<PathBuf>,
+    out: Option<PathBuf>,
+    #[serde(default)]
+    set: BTreeMap<String, toml::Value>,
+    #[serde(default)]
+    axes: BTreeMap<String, Vec<toml::Value>>,
+}
+
+/// A parsed sweep: a base configuration, fixed overrides and the axes of the grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sweep {
+    /// The configuration every run starts from (`base`, or the defaults).
+    pub base: RunConfig,
+    /// The folder that holds one folder per run.
+    pub out: PathBuf,
+    /// Overrides of every run (`[set]`).
+    pub set: Vec<Override>,
+    /// The grid's axes, in key order: a dotted key and its values.
+    pub axes: Vec<(String, Vec<toml::Value>)>,
+}
+
+/// One run of a sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannedRun {
+    /// Its position in the grid (0-based; shards and Slurm array tasks count these).
+    pub index: usize,
+    /// Its folder name: its axis values, `key=value` joined by commas (`base` with no axes).
+    pub name: String,
+    /// Its run folder (`out/name`).
+    pub dir: PathBuf,
+    /// Its axis values.
+    pub axes: Vec<Override>,
+    /// Its resolved, validated configuration.
+    pub config: RunConfig,
+}
+
+impl Sweep {
+    /// Reads a sweep file; `base` is relative to the file's folder, `out` to the working
+    /// folder (default: `runs/<file stem>`).
+    ///
+    /// # Errors
+    /// [`Error::Io`], or [`Error::Config`] naming the file and what is wrong with it.
+    pub fn load(path: &Path) -> Result<Sweep> {
+        let text = std::fs::read_to_string(path).map_err(Error::io(path))?;
+        let folder = path.parent().unwrap_or(Path::new("."));
+        let mut sweep = Sweep::parse(&text, folder)
+            .map_err(|e| Error::Config(format!("{}: {e}", path.display())))?;
+        if sweep.out.as_os_str().is_empty() {
+            let stem = path
+                .file_stem()
+                .map_or("sweep".into(), |s| s.to_string_lossy());
+            sweep.out = Path::new("runs").join(stem.as_ref());
+        }
+        Ok(sweep)
+    }
+
+    /// Parses a sweep from text, reading `base` relative to `folder`; without `out` the
+    /// output folder is empty (as [`Sweep::load`] fills it in).
+    ///
+    /// # Errors
+    /// [`Error::Config`]: bad TOML, an unreadable base, an axis without values or with a
+    /// repeated value, a key both set and swept.
+    pub fn parse(text: &str, folder: &Path) -> Result<Sweep> {
+        let file: SweepFile =
+            toml::from_str(text).map_err(|e| Error::Config(e.message().to_owned()))?;
+        let base = match &file.base {
+            Some(p) => RunConfig::load(&folder.join(p))?,
+            None => RunConfig::default(),
+        };
+        let set: Vec<Override> = file
+            .set
+            .into_iter()
+            .map(|(k, v)| Override::new(k, v))
+            .collect();
+        for (key, values) in &file.axes {
+            if values.is_empty() {
+                return Err(Error::Config(format!("axes.\"{key}\": no values")));
+            }
+            let distinct: BTreeSet<String> = values.iter().map(toml::Value::to_string).collect();
+            if distinct.len() != values.len() {
+                return Err(Error::Config(format!(
+                    "axes.\"{key}\": a value is repeated"
+                )));
+            }
+            if set.iter().any(|o| &o.key == key) {
+                return Err(Error::Config(format!(
+                    "\"{key}\" is both in [set] and in [axes]"
+                )));
+            }
+        }
+        Ok(Sweep {
+            base,
+            out: file.out.unwrap_or_default(),
+            set,
+            axes: file.axes.into_iter().collect(),
+        })
+    }
+
+    /// How many runs the grid has.
+    pub fn len(&self) -> usize {
+        self.axes.iter().map(|(_, v)| v.len()).product()
+    }
+
+    /// Whether the grid is empty (never: a sweep without axes is one run).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Every run of the grid, in order, each configuration built and validated.
+    ///
+    /// # Errors
+    /// [`Error::Config`] naming the run and the override that fails, or two runs whose names
+    /// would be the same folder.
+    pub fn runs(&self) -> Result<Vec<PlannedRun>> {
+        let mut runs = Vec::with_capacity(self.len());
+        let mut names = BTreeSet::new();
+        for index in 0..self.len() {
+            let mut rest = index;
+            let mut axes = Vec::with_capacity(self.axes.len());
+            for (key, values) in self.axes.iter().rev() {
+                axes.push(Override::new(
+                    key.clone(),
+                    values[rest % values.len()].clone(),
+                ));
+                rest /= values.len();
+            }
+            axes.reverse();
+            let name = run_name(&axes);
+            let sets: Vec<Override> = self.set.iter().chain(&axes).cloned().collect();
+            let config = self
+                .base
+                .clone()
+                .apply(&sets)
+                .map_err(|e| Error::Config(format!("run {name}: {e}")))?;
+            if !names.insert(name.clone()) {
+                return Err(Error::Config(format!(
+                    "two runs would share the folder {name}: make the axis values differ in \
+                     letters, digits, '.', '-' or '_'"
+                )));
+            }
+            runs.push(PlannedRun {
+                index,
+                dir: self.out.join(&name),
+                name,
+                axes,
+                config,
+            });
+        }
+        Ok(runs)
+    }
+}
+
+/// A run's folder name from its axis values: `key=value` joined by commas, every character
+/// other than a letter, digit, `.`, `-`, `_` or `=` replaced by `_`; `base` without axes.
+pub fn run_name(axes: &[Override]) -> String {
+    if axes.is_empty() {
+        return "base".to_owned();
+    }
+    axes.iter()
+        .map(|o| {
+            format!("{}={}", o.key, o.value_text())
+                .chars()
+                .map(|c| {
+                    if c.is_ascii_alphanumeric() || matches!(c, '.' | '-' | '_' | '=') {
+                        c
+                    } else {
+                        '_'
+                    }
+                })
+                .collect::<String>()
+        })
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+/// One of `count` disjoint slices of a sweep (`--shard I/N`): the runs whose index is `index`
+/// modulo `count`, so shards stay balanced whatever the grid's shape.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// Which slice, from 0.
+    pub index: usize,
+    /// How many slices.
+    pub count: usize,
+}
+
+impl Shard {
+    /// The whole sweep.
+    pub const ALL: Shard = Shard { index: 0, count: 1 };
+
+    /// Whether the run at `run_index` belongs to this shard.
+    pub fn contains(&self, run_index: usize) -> bool {
+        run_index % self.count == self.index
+    }
+}
+
+impl FromStr for Shard {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Shard> {
+        let bad = || {
+            Error::Config(format!(
+                "--shard {s}: expected I/N with 0 <= I < N, such as 0/4"
+            ))
+        };
+        let (i, n) = s.split_once('/').ok_or_else(bad)?;
+        let index: usize = i.trim().parse().map_err(|_| bad())?;
+        let count: usize = n.trim().parse().map_err(|_| bad())?;
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+impl fmt::Display for Shard {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+/// Where a planned run stands on disk.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunStatus {
+    /// No checkpoint yet: (re)started from scratch.
+    New,
+    /// A checkpoint short of the planned episodes: resumed from it.
+    Partial {
+        /// Episodes the checkpoint holds.
+        episodes: u64,
+    },
+    /// Trained to its planned episodes: skipped.
+    Done,
+}
+
+impl PlannedRun {
+    /// Where this run stands: its folder's latest checkpoint against its planned episodes.
+    ///
+    /// # Errors
+    /// [`Error::Config`] when the folder holds a run of another configuration (the sweep file
+    /// changed under it: move the folder away or restore the file); a broken checkpoint
+    /// record.
+    pub fn status(&self) -> Result<RunStatus> {
+        let Some(found) = crate::checkpoint::latest(&self.dir)? else {
+            return Ok(RunStatus::New);
+        };
+        let saved = RunConfig::load_run(&self.dir)?;
+        if !same_run(&saved, &self.config) {
+            return Err(Error::Config(format!(
+                "{}: holds a run of another configuration than the sweep plans for it; move \
+                 the folder away or restore the sweep file",
+                self.dir.display()
+            )));
+        }
+        if found.state.episodes >= self.config.train.episodes {
+            Ok(RunStatus::Done)
+        } else {
+            Ok(RunStatus::Partial {
+                episodes: found.state.episodes,
+            })
+        }
+    }
+}
+
+/// Whether a saved run is the planned one: equal but for what a resume may change
+/// (the total of episodes, how often it logs and checkpoints, progress reports).
+fn same_run(saved: &RunConfig, planned: &RunConfig) -> bool {
+    let mut a = saved.clone();
+    a.train.episodes = planned.train.episodes;
+    a.train.log_every = planned.train.log_every;
+    a.train.checkpoint_every = planned.train.checkpoint_every;
+    a.train.progress = planned.train.progress;
+    a == *planned
+}
+
+/// Settings of the Slurm array script ([`slurm_script`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SlurmOptions {
+    /// Array tasks (shards); each runs `--shard $SLURM_ARRAY_TASK_ID/tasks`.
+    pub tasks: usize,
+    /// CPUs per task (`--cpus-per-task`; the runs' workers).
+    pub cpus: usize,
+    /// Wall-clock limit per task (`--time`, such as `24:00:00`).
+    pub time: String,
+    /// The `objnav` binary the tasks run.
+    pub binary: PathBuf,
+}
+
+/// An `sbatch --array` script that runs `sweep_file` as `opts.tasks` shards, each logging to
+/// `OUT/slurm/JOB_TASK.log`. Submitting it again skips finished runs and resumes broken ones.
+pub fn slurm_script(sweep_file: &Path, sweep: &Sweep, opts: &SlurmOptions) -> String {
+    let out = sweep.out.display();
+    let last = opts.tasks.saturating_sub(1);
+    let stem = sweep_file
+        .file_stem()
+        .map_or("sweep".into(), |s| s.to_string_lossy());
+    format!(
+        "#!/usr/bin/env bash\n\
+         # objnav sweep {file} as a Slurm array of {tasks} tasks over {runs} runs; written by\n\
+         # `objnav sweep --slurm`. Needs a filesystem shared by every node. Submit it again to\n\
+         # go on: finished runs are skipped, broken ones resumed from their last checkpoint.\n\
+         #SBATCH --job-name=objnav-{stem}\n\
+         #SBATCH --array=0-{last}\n\
+         #SBATCH --cpus-per-task={cpus}\n\
+         #SBATCH --time={time}\n\
+         #SBATCH --output={out}/slurm/%A_%a.log\n\
+         set -euo pipefail\n\
+         mkdir -p {out}/slurm\n\
+         exec {binary} sweep {file} --shard \"${{SLURM_ARRAY_TASK_ID}}/{tasks}\" --quiet\n",
+        file = sweep_file.display(),
+        tasks = opts.tasks,
+        runs = sweep.len(),
+        cpus = opts.cpus,
+        time = opts.time,
+        binary = opts.binary.display(),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sweep(text: &str) -> Sweep {
+        Sweep::parse(text, Path::new(".")).unwrap()
+    }
+
+    const GRID: &str = "out = \"o\"\n[set]\n\"train.episodes\" = 50\n[axes]\n\
+                        \"model.kind\" = [\"a3c\", \"gcn\"]\n\"reward.kind\" = [\"binary\", \"depth\", \"area\"]\n\
+                        \"train.seed\" = [1, 2]\n";
+
+    #[test]
+    fn the_grid_has_every_combination_once_in_order() {
+        let s = sweep(GRID);
+        let runs = s.runs().unwrap();
+        assert_eq!(runs.len(), 12);
+        let names: BTreeSet<&str> = runs.iter().map(|r| r.name.as_str()).collect();
+        assert_eq!(names.len(), 12);
+        assert_eq!(
+            runs[0].name,
+            "model.kind=a3c,reward.kind=binary,train.seed=1"
+        );
+        assert_eq!(
+            runs[11].name,
+            "model.kind=gcn,reward.kind=area,train.seed=2"
+        );
+        assert_eq!(runs[3].dir, Path::new("o").join(&runs[3].name));
+        for r in &runs {
+            assert_eq!(r.config.train.episodes, 50);
+            assert_eq!(r.axes.len(), 3);
+            assert_eq!(r.config.model.kind.to_string(), r.axes[0].value_text());
+        }
+    }
+
+    #[test]
+    fn shards_are_disjoint_and_cover_the_grid() {
+        let runs = sweep(GRID).runs().unwrap();
+        for count in 1..=13 {
+            let mut seen = vec![0usize; runs.len()];
+            for index in 0..count {
+                let shard = Shard { index, count };
+                let n = runs.iter().filter(|r| shard.contains(r.index)).count();
+                assert!(n.abs_diff(runs.len() / count) <= 1, "{shard}: {n} runs");
+                for r in runs.iter().filter(|r| shard.contains(r.index)) {
+                    seen[r.index] += 1;
+                }
+            }
+            assert!(seen.iter().all(|&k| k == 1), "{count} shards: {seen:?}");
+        }
+        for bad in ["4/4", "1", "a/2", "0/0", "-1/2"] {
+            assert!(bad.parse::<Shard>().is_err(), "{bad}");
+        }
+        assert_eq!(
+            "2/5".parse::<Shard>().unwrap(),
+            Shard { index: 2, count: 5 }
+        );
+    }
+
+    #[test]
+    fn bad_sweeps_are_named() {
+        let e = |text: &str| {
+            Sweep::parse(text, Path::new("."))
+                .and_then(|s| s.runs())
+                .unwrap_err()
+                .to_string()
+        };
+        assert!(e("[axes]\n\"train.seed\" = []\n").contains("no values"));
+        assert!(e("[axes]\n\"train.seed\" = [1, 1]\n").contains("repeated"));
+        assert!(e("[set]\n\"train.seed\" = 1\n[axes]\n\"train.seed\" = [2]\n").contains("both"));
+        assert!(e("[axes]\n\"a3c.lrr\" = [1]\n").contains("run a3c.lrr=1"));
+        assert!(e("grid = 1\n").contains("grid"));
+        assert!(e("base = \"missing.toml\"\n").contains("missing.toml"));
+        assert!(
+            e("[axes]\n\"scenes.prepared_dir\" = [\"a b\", \"a_b\"]\n")
+                .contains("share the folder")
+        );
+    }
+
+    #[test]
+    fn a_sweep_without_axes_is_its_base() {
+        let runs = sweep("").runs().unwrap();
+        assert_eq!(runs.len(), 1);
+        assert_eq!(runs[0].name, "base");
+        assert_eq!(runs[0].config, RunConfig::default());
+    }
+
+    #[test]
+    fn status_follows_the_checkpoint_and_refuses_another_configuration() {
+        let dir = tempfile::tempdir().unwrap();
+        let s = Sweep {
+            out: dir.path().to_owned(),
+            ..sweep("[axes]\n\"train.seed\" = [1]\n")
+        };
+        let run = &s.runs().unwrap()[0];
+        assert_eq!(run.status().unwrap(), RunStatus::New);
+        let ckpt = run.dir.join("checkpoints");
+        std::fs::create_dir_all(ckpt.join("ep-10")).unwrap();
+        let latest = crate::checkpoint::Latest {
+            dir: "ep-10".into(),
+            state: crate::checkpoint::TrainState {
+                episodes: 10,
+                ..Default::default()
+            },
+        };
+        std::fs::write(
+            ckpt.join("latest.json"),
+            serde_json::to_string(&latest).unwrap(),
+        )
+        .unwrap();
+        std::fs::write(run.dir.join("config.toml"), run.config.to_toml()).unwrap();
+        let status = run.status();
+        assert!(
+            matches!(status, Ok(RunStatus::Partial { episodes: 10 })),
+            "{status:?}"
+        );
+        let mut done = run.clone();
+        done.config.train.episodes = 10;
+        assert_eq!(done.status().unwrap(), RunStatus::Done);
+        let mut other = run.clone();
+        other.config.train.seed = 2;
+        assert!(
+            other
+                .status()
+                .unwrap_err()
+                .to_string()
+                .contains("another configuration")
+        );
+    }
+
+    #[test]
+    fn the_slurm_script_runs_one_shard_per_array_task() {
+        let s = Sweep {
+            out: "runs/x".into(),
+            ..sweep(GRID)
+        };
+        let script = slurm_script(
+            Path::new("sweeps/x.toml"),
+            &s,
+            &SlurmOptions {
+                tasks: 4,
+                cpus: 2,
+                time: "12:00:00".into(),
+                binary: "/opt/objnav".into(),
+            },
+        );
+        assert!(script.starts_with("#!/usr/bin/env bash\n"));
+        for needle in [
+            "#SBATCH --array=0-3",
+            "#SBATCH --cpus-per-task=2",
+            "#SBATCH --time=12:00:00",
+            "#SBATCH --output=runs/x/slurm/%A_%a.log",
+            "/opt/objnav sweep sweeps/x.toml --shard \"${SLURM_ARRAY_TASK_ID}/4\"",
+            "over 12 runs",
+        ] {
+            assert!(script.contains(needle), "{needle} in\n{script}");
+        }
+    }
+}
