@@ -21,6 +21,7 @@ use scene_core::DataDir;
 use scene_core::Silent;
 use scene_core::{Action, ObjectType};
 use trainer::config::{RunConfig, UpdateMode};
+use trainer::optim::EpsPlacement;
 use trainer::setup::load_scenes;
 
 /// Prepared scenes for the benches live here (built on the first run, reused afterwards).
@@ -147,7 +148,26 @@ fn training(c: &mut Criterion) {
             format!("a3c/compact/b{b}/w{workers}{mode}"),
         );
     }
+    // The reference's placement of Adam's ε (`trainer::optim::SharedAdam`) against burn's, at
+    // paper size and B = 1, where the optimiser step is about a third of an update.
+    for placement in [EpsPlacement::Corrected, EpsPlacement::Reference] {
+        let mut cfg = config();
+        cfg.model.kind = ModelKind::A3c;
+        cfg.model.preset = Preset::Paper;
+        cfg.a3c.workers = 1;
+        cfg.a3c.adam_eps_placement = placement;
+        cfg.train.episodes = 20;
+        let name = format!("a3c/paper/b1/w1/eps-{}", eps_name(placement));
+        bench_run(&mut g, &data, &cfg, name);
+    }
     g.finish();
+}
+
+fn eps_name(p: EpsPlacement) -> &'static str {
+    match p {
+        EpsPlacement::Corrected => "corrected",
+        EpsPlacement::Reference => "reference",
+    }
 }
 
 /// One iteration is one environment step: each sample trains a fresh run and scales the time
