@@ -76,6 +76,20 @@ pub fn save(
     opt: &ModuleOptimizer,
     state: &TrainState,
 ) -> Result<PathBuf> {
+    save_keeping(run, model, opt, state, 2)
+}
+
+/// [`save`], keeping the `keep` newest checkpoints (the new one included; 0 keeps all).
+///
+/// # Errors
+/// As [`save`].
+pub fn save_keeping(
+    run: &Path,
+    model: &AnyModel,
+    opt: &ModuleOptimizer,
+    state: &TrainState,
+    keep: usize,
+) -> Result<PathBuf> {
     if !agents::all_finite(model) {
         return Err(Error::Diverged(format!(
             "the model has NaN or infinite weights after {} episodes; no checkpoint was written",
@@ -114,7 +128,7 @@ pub fn save(
             .expect("serialises")
             .as_bytes(),
     )?;
-    // Keep the two most recent checkpoints; drop what killed saves left half-written.
+    // Keep the `keep` most recent checkpoints; drop what killed saves left half-written.
     let entries: Vec<PathBuf> = std::fs::read_dir(&root)
         .map_err(Error::io(&root))?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -141,9 +155,13 @@ pub fn save(
         .collect();
     // Names sort by episodes (zero-padded), then by suffix.
     old.sort();
-    let keep = 1;
-    if old.len() > keep {
-        for p in &old[..old.len() - keep] {
+    if keep == 0 {
+        return Ok(dir);
+    }
+    // `old` holds the checkpoints before the new one.
+    let older = keep - 1;
+    if old.len() > older {
+        for p in &old[..old.len() - older] {
             std::fs::remove_dir_all(p).map_err(Error::io(p))?;
         }
     }
@@ -278,11 +296,24 @@ mod tests {
         for e in [8, 9, 10] {
             save(dir.path(), &b, &opt2, &TrainState { episodes: e, ..st }).unwrap();
         }
-        let n = std::fs::read_dir(dir.path().join("checkpoints"))
-            .unwrap()
-            .filter(|e| e.as_ref().unwrap().path().is_dir())
-            .count();
-        assert_eq!(n, 2);
+        let count = || {
+            std::fs::read_dir(dir.path().join("checkpoints"))
+                .unwrap()
+                .filter(|e| e.as_ref().unwrap().path().is_dir())
+                .count()
+        };
+        assert_eq!(count(), 2);
+        // Keeping 3, then every one.
+        for e in [11, 12] {
+            save_keeping(dir.path(), &b, &opt2, &TrainState { episodes: e, ..st }, 3).unwrap();
+        }
+        assert_eq!(count(), 3);
+        for e in [13, 14, 15] {
+            save_keeping(dir.path(), &b, &opt2, &TrainState { episodes: e, ..st }, 0).unwrap();
+        }
+        assert_eq!(count(), 6);
+        save_keeping(dir.path(), &b, &opt2, &TrainState { episodes: 16, ..st }, 1).unwrap();
+        assert_eq!(count(), 1);
     }
 
     /// A model whose weights went NaN is refused, and the checkpoint before it stays the

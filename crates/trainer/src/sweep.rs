@@ -315,12 +315,14 @@ impl PlannedRun {
 }
 
 /// Whether a saved run is the planned one: equal but for what a resume may change
-/// (the total of episodes, how often it logs and checkpoints, progress reports).
+/// (the total of episodes, how often it logs and checkpoints, how many checkpoints it keeps,
+/// progress reports).
 fn same_run(saved: &RunConfig, planned: &RunConfig) -> bool {
     let mut a = saved.clone();
     a.train.episodes = planned.train.episodes;
     a.train.log_every = planned.train.log_every;
     a.train.checkpoint_every = planned.train.checkpoint_every;
+    a.train.keep_checkpoints = planned.train.keep_checkpoints;
     a.train.progress = planned.train.progress;
     a == *planned
 }

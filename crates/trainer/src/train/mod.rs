@@ -398,7 +398,7 @@ fn run_session(
             .lock()
             .expect("no worker panicked while holding the lock");
         progress.updates = g.updates;
-        checkpoint::save(out, &g.model, &g.opt, &progress)?
+        checkpoint::save_keeping(out, &g.model, &g.opt, &progress, cfg.train.keep_checkpoints)?
     };
     let seconds = started.elapsed().as_secs_f64();
     Ok(TrainReport {
