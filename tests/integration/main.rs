@@ -10,4 +10,5 @@ mod devices;
 mod golden;
 mod pipeline;
 mod scenes;
+mod selection;
 mod training;

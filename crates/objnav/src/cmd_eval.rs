@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::Context as _;
 use nav_env::metrics::{PathMetric, Rates, RunStats, Summary};
 use scene_core::{RoomType, SceneId};
-use trainer::config::RunConfig;
+use trainer::config::{RunConfig, Select};
 use trainer::eval::{
     Baseline, EvalOverrides, RunListing, evaluate_baseline, evaluate_run, list_run,
 };
@@ -59,10 +59,13 @@ pub(crate) struct Args {
     #[arg(long, default_value = "model", value_parser = policy_values())]
     policy: String,
     /// With a baseline: the run configuration whose scenes, perception, reward and `[eval]`
-    /// settings to use (default: the defaults, i.e. the paper split's 40 test scenes).
+    /// settings to use (default: the defaults with `eval.select = "last"`, i.e. the paper
+    /// split's 40 test scenes, 21–30 of each room type; a configuration that selects on
+    /// validation tests on 26–30).
     #[arg(long)]
     config: Option<PathBuf>,
-    /// With a baseline: evaluate on these scenes' generated episodes only.
+    /// With a baseline: evaluate on these scenes' generated episodes only (taken as named: any
+    /// test scene of the configured split, e.g. the paper split's 21–30).
     #[arg(long, num_args = 1..)]
     scenes: Vec<SceneId>,
     /// With a baseline: frame resolution of the prepared observations.
@@ -101,6 +104,12 @@ pub(crate) struct Args {
     /// checkpoint loads on any device).
     #[arg(long, default_value = "cpu", value_parser = crate::cmd_train::device_values())]
     device: trainer::compute::Compute,
+    /// Model selection instead of the latest checkpoint: `val` scores every kept checkpoint on
+    /// the validation scenes and evaluates the best on the test set, `test` picks the best on
+    /// the test set itself (the reference's way), `last` takes the latest; writes
+    /// RUN/selection.json. Without it the latest checkpoint is evaluated.
+    #[arg(long, value_parser = crate::values::named::<Select>(Select::ALL.map(Select::name)))]
+    select: Option<Select>,
 }
 
 /// Runs `objnav eval`.
@@ -126,6 +135,7 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
         path_metric: args.metres.then_some(PathMetric::Metres),
         name: None,
         device: args.device,
+        select: args.select,
     };
     let progress = Reporter::new(args.quiet);
     let mut stdout = std::io::stdout().lock();
@@ -168,6 +178,19 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
                 "--config, --scenes, --resolution and --prepared go with a baseline policy; a run is evaluated with its own configuration"
             );
             for run in &args.runs {
+                if args.select.is_some() {
+                    let sel = trainer::select::select_run(
+                        run,
+                        data,
+                        args.episodes.as_deref(),
+                        &overrides,
+                        &progress,
+                    )
+                    .with_context(|| format!("selecting a checkpoint of {}", run.display()))?;
+                    print_selection(out, run, &sel)?;
+                    summaries.push(sel.test.summary.clone());
+                    continue;
+                }
                 let (report, path) =
                     evaluate_run(run, data, args.episodes.as_deref(), &overrides, &progress)
                         .with_context(|| format!("evaluating {}", run.display()))?;
@@ -211,15 +234,25 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The configuration a baseline is evaluated under: `--config` or the defaults, with the
-/// command line's scenes, resolution and prepared folder.
+/// The configuration a baseline is evaluated under: `--config` or the defaults (with
+/// `eval.select = "last"`), with the command line's scenes, resolution and prepared folder.
 fn baseline_config(args: &Args) -> anyhow::Result<RunConfig> {
     let mut cfg = match &args.config {
         Some(p) => RunConfig::load(p)?,
-        None => RunConfig::default(),
+        // A baseline selects nothing: the defaults' test set is the paper split's 21–30.
+        None => RunConfig {
+            eval: trainer::config::EvalSection {
+                select: Select::Last,
+                ..trainer::config::EvalSection::default()
+            },
+            ..RunConfig::default()
+        },
     };
     if !args.scenes.is_empty() {
         cfg.scenes.eval = args.scenes.clone();
+        // A baseline is not selected: its scenes are evaluated as named, on the configured
+        // split's parts (eval_split() would move the paper split's 21–25 to validation).
+        cfg.eval.select = Select::Last;
     }
     if let Some(r) = args.resolution {
         cfg.perception.resolution = r;
@@ -297,6 +330,50 @@ fn print_listing(out: &mut impl std::io::Write, l: &RunListing) -> anyhow::Resul
         writeln!(out, "  unreadable: {}: {why}", path.display())?;
     }
     Ok(())
+}
+
+/// Prints a model selection: the candidates' scores on the selection set, the one chosen, and
+/// its test table.
+pub(crate) fn print_selection(
+    out: &mut dyn std::io::Write,
+    run: &std::path::Path,
+    s: &trainer::select::Selection,
+) -> anyhow::Result<()> {
+    if !s.candidates.is_empty() {
+        writeln!(
+            out,
+            "{}: select = \"{}\", {} checkpoints scored on {}:",
+            run.display(),
+            s.select,
+            s.candidates.len(),
+            s.selection_set
+        )?;
+        for c in &s.candidates {
+            writeln!(
+                out,
+                "  {:<18} {:>10} episodes  SR {:>5.1} %  SPL {:>5.1} %{}",
+                c.checkpoint,
+                c.trained_episodes,
+                100.0 * c.summary.all.success,
+                100.0 * c.summary.all.spl,
+                if c.checkpoint == s.chosen {
+                    "  (chosen)"
+                } else {
+                    ""
+                }
+            )?;
+        }
+    }
+    writeln!(
+        out,
+        "{}: {} (select = \"{}\", {} episodes trained) on the test set → {}",
+        run.display(),
+        s.chosen,
+        s.select,
+        s.test.trained_episodes,
+        run.join(&s.test.result).display()
+    )?;
+    table(out, &s.test.summary)
 }
 
 pub(crate) fn table(out: &mut dyn std::io::Write, s: &Summary) -> anyhow::Result<()> {

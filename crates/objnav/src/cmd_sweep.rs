@@ -40,8 +40,8 @@ pub(crate) struct Args {
     /// With --slurm: each task's wall-clock limit (`sbatch --time`).
     #[arg(long, default_value = "24:00:00", requires = "slurm")]
     time: String,
-    /// After training, evaluate each run that has no evaluation of its final checkpoint yet
-    /// (as `train --eval` does, without the curves).
+    /// After training, select and evaluate each run whose selection (RUN/selection.json) has
+    /// not seen its final checkpoint yet (as `train --eval` does, without the curves).
     #[arg(long)]
     eval: bool,
     /// Where the networks run (as `train --device`).
@@ -196,32 +196,32 @@ fn one_run(
             )
         }
     };
-    if args.eval && !evaluated(&run.dir, cfg.train.episodes)? {
+    if args.eval && !selected(&run.dir, cfg.train.episodes)? {
         let overrides = trainer::eval::EvalOverrides {
             device: args.device,
             ..trainer::eval::EvalOverrides::default()
         };
-        let (report, path) =
-            trainer::eval::evaluate_run(&run.dir, data, None, &overrides, &Reporter::new(true))
-                .with_context(|| format!("evaluating {}", run.dir.display()))?;
-        let h = report.headline();
+        let s = trainer::select::select_run(&run.dir, data, None, &overrides, &Reporter::new(true))
+            .with_context(|| format!("evaluating {}", run.dir.display()))?;
+        let h = &s.test.summary;
         said.push_str(&format!(
-            "; SR {:.1}%, SPL {:.1}% → {}",
+            "; {} (select = {}), SR {:.1}%, SPL {:.1}% → {}",
+            s.chosen,
+            s.select,
             100.0 * h.all.success,
             100.0 * h.all.spl,
-            path.display()
+            run.dir.join(&s.test.result).display()
         ));
     }
     Ok(said)
 }
 
-/// Whether `run` holds an evaluation of a checkpoint at `episodes` or later.
-fn evaluated(run: &Path, episodes: u64) -> anyhow::Result<bool> {
-    let listing = trainer::eval::list_run(run)?;
-    Ok(listing
-        .results
-        .iter()
-        .any(|r| r.trained_episodes >= episodes))
+/// Whether `run` holds a selection that saw a checkpoint at `episodes` or later.
+fn selected(run: &Path, episodes: u64) -> anyhow::Result<bool> {
+    Ok(trainer::select::Selection::load(run)?.is_some_and(|s| {
+        s.test.trained_episodes >= episodes
+            || s.candidates.iter().any(|c| c.trained_episodes >= episodes)
+    }))
 }
 
 /// `--slurm FILE`: the array script, written atomically.

@@ -65,9 +65,11 @@ pub(crate) struct Args {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
-    /// After training: evaluate the final checkpoint on the run's evaluation set (its
-    /// `[scenes]` and `[eval]` sections), print SR, SPL and L>=5, and draw the learning curves
-    /// into RUN/curves.
+    /// After training: choose the checkpoint to report as `eval.select` says (`val`: the best
+    /// on the validation scenes; `test`: the best on the test set, the reference's way; `last`:
+    /// the final one), evaluate it on the run's test set (its `[scenes]` and `[eval]`
+    /// sections), write RUN/selection.json, print SR, SPL and L>=5, and draw the learning
+    /// curves into RUN/curves.
     #[arg(long)]
     eval: bool,
     /// Print the resolved configuration as TOML and exit without training.
@@ -271,7 +273,7 @@ fn saved_progress(out: &std::path::Path) -> bool {
     RunConfig::load_run(out).map_or(true, |c| c.train.progress)
 }
 
-/// `train --eval`: the final checkpoint on the run's evaluation set, its table, and the curves.
+/// `train --eval`: model selection, the reported checkpoint's test table, and the curves.
 fn evaluate_and_plot(
     run: &std::path::Path,
     data: &Data,
@@ -283,17 +285,10 @@ fn evaluate_and_plot(
         device,
         ..trainer::eval::EvalOverrides::default()
     };
-    let (report, path) = trainer::eval::evaluate_run(run, data.get()?, None, &overrides, &progress)
+    let s = trainer::select::select_run(run, data.get()?, None, &overrides, &progress)
         .with_context(|| format!("evaluating {}", run.display()))?;
     let mut out = std::io::stdout().lock();
-    writeln!(
-        out,
-        "evaluation on {} ({} episodes) → {}",
-        report.episodes,
-        report.results.len(),
-        path.display()
-    )?;
-    crate::cmd_eval::table(&mut out, report.headline())?;
+    crate::cmd_eval::print_selection(&mut out, run, &s)?;
     drop(out);
     let curves = run.join("curves");
     crate::cmd_plot::run(crate::cmd_plot::Args::of_run(

@@ -78,8 +78,12 @@ pub struct SceneSection {
     pub train: Vec<SceneId>,
     /// The split part evaluated by default.
     pub eval_part: SplitPart,
-    /// Evaluation scenes; empty means every scene of `eval_part`.
+    /// Evaluation (test) scenes; empty means every scene of `eval_part` of the evaluation split
+    /// ([`RunConfig::eval_split`]).
     pub eval: Vec<SceneId>,
+    /// Validation scenes of model selection (`eval.select = "val"`); empty means every
+    /// validation scene of the evaluation split.
+    pub val: Vec<SceneId>,
     /// Folder of the prepared-scene files (built on first use).
     pub prepared_dir: PathBuf,
 }
@@ -92,6 +96,7 @@ impl Default for SceneSection {
             train: Vec::new(),
             eval_part: SplitPart::Test,
             eval: Vec::new(),
+            val: Vec::new(),
             prepared_dir: PathBuf::from("prepared"),
         }
     }
@@ -104,15 +109,6 @@ impl SceneSection {
             self.split.scenes(SplitPart::Train, None)
         } else {
             self.train.clone()
-        }
-    }
-
-    /// The evaluation scenes.
-    pub fn eval_scenes(&self) -> Vec<SceneId> {
-        if self.eval.is_empty() {
-            self.split.scenes(self.eval_part, None)
-        } else {
-            self.eval.clone()
         }
     }
 }
@@ -270,6 +266,64 @@ pub struct EvalSection {
     pub envs: usize,
     /// An episode file to evaluate instead of the generated set.
     pub episodes: Option<PathBuf>,
+    /// Which checkpoint a run reports ([`Select`]): `val` (the best on the validation scenes,
+    /// then one test evaluation), `test` (the best on the test set, the reference's way) or
+    /// `last` (the latest checkpoint).
+    pub select: Select,
+    /// Episodes per room type of the generated validation set (`select = "val"`).
+    pub val_per_room: usize,
+}
+
+/// How the checkpoint a run reports is chosen (`eval.select`; docs/EXPERIMENTS.md, "Model
+/// selection"). Selection ranks the run's kept checkpoints by success rate, then SPL, then
+/// training episodes (the later wins a tie).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Select {
+    /// Score every kept checkpoint on the validation scenes, keep the best, and evaluate it
+    /// once on the test set. On the paper split, which has no validation part, the evaluation
+    /// split becomes the iTHOR one ([`RunConfig::eval_split`]).
+    #[default]
+    Val,
+    /// Score every kept checkpoint on the test set and report the best: the reference's
+    /// `main_eval.py`, which picks on the test set itself (an optimistic estimate).
+    Test,
+    /// The latest checkpoint, no selection.
+    Last,
+}
+
+impl Select {
+    /// Every choice.
+    pub const ALL: [Select; 3] = [Select::Val, Select::Test, Select::Last];
+
+    /// The name in the configuration (`val`, `test`, `last`).
+    pub const fn name(self) -> &'static str {
+        match self {
+            Select::Val => "val",
+            Select::Test => "test",
+            Select::Last => "last",
+        }
+    }
+}
+
+impl std::fmt::Display for Select {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Select {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Select> {
+        Select::ALL
+            .into_iter()
+            .find(|x| x.name() == s)
+            .ok_or_else(|| {
+                Error::Config(format!(
+                    "eval.select: unknown rule `{s}` (val, test or last)"
+                ))
+            })
+    }
 }
 
 impl Default for EvalSection {
@@ -282,6 +336,8 @@ impl Default for EvalSection {
             path_metric: PathMetric::Actions,
             envs: 8,
             episodes: None,
+            select: Select::Val,
+            val_per_room: 100,
         }
     }
 }
@@ -559,6 +615,17 @@ impl RunConfig {
         if self.eval.per_room == 0 {
             return Err(Error::Config("eval.per_room must be at least 1".into()));
         }
+        if self.eval.val_per_room == 0 {
+            return Err(Error::Config("eval.val_per_room must be at least 1".into()));
+        }
+        if self.eval.select == Select::Val && self.scenes.eval_part != SplitPart::Test {
+            return Err(Error::Config(format!(
+                "scenes.eval_part = \"{}\" with eval.select = \"val\": selection on the \
+                 validation scenes reports a test evaluation (set eval_part = \"test\", or \
+                 select = \"test\" or \"last\")",
+                self.scenes.eval_part
+            )));
+        }
         for s in &self.scenes.train {
             if self.scenes.split.part_of(*s) != SplitPart::Train {
                 return Err(Error::Config(format!(
@@ -567,15 +634,67 @@ impl RunConfig {
                 )));
             }
         }
+        let split = self.eval_split();
+        let under = if split == self.scenes.split {
+            String::new()
+        } else {
+            format!(
+                ", which eval.select = \"val\" uses for the {} split",
+                self.scenes.split
+            )
+        };
         for s in &self.scenes.eval {
-            if self.scenes.split.part_of(*s) != self.scenes.eval_part {
+            if split.part_of(*s) != self.scenes.eval_part {
                 return Err(Error::Config(format!(
-                    "scenes.eval: {s} is not a {} scene of the {} split (scenes.eval_part)",
-                    self.scenes.eval_part, self.scenes.split
+                    "scenes.eval: {s} is not a {} scene of the {split} split (scenes.eval_part{under})",
+                    self.scenes.eval_part
+                )));
+            }
+        }
+        // Validation scenes only matter to `select = "val"` (other rules keep the list unused).
+        let val = if self.eval.select == Select::Val {
+            self.scenes.val.as_slice()
+        } else {
+            &[]
+        };
+        for s in val {
+            if split.part_of(*s) != SplitPart::Val {
+                return Err(Error::Config(format!(
+                    "scenes.val: {s} is not a validation scene of the {split} split{under}"
                 )));
             }
         }
         Ok(())
+    }
+
+    /// The split whose parts evaluation and selection use: the configured split, except that
+    /// `eval.select = "val"` on the paper split (1–20 train, 21–30 test, no validation part)
+    /// uses the iTHOR split's parts: 21–25 of each room type validate, 26–30 test. The
+    /// training scenes (1–20) are the same in both.
+    pub fn eval_split(&self) -> Split {
+        match (self.eval.select, self.scenes.split) {
+            (Select::Val, Split::Paper) => Split::Ithor,
+            (_, split) => split,
+        }
+    }
+
+    /// The test scenes: `scenes.eval`, else every `eval_part` scene of [`Self::eval_split`].
+    pub fn eval_scenes(&self) -> Vec<SceneId> {
+        if self.scenes.eval.is_empty() {
+            self.eval_split().scenes(self.scenes.eval_part, None)
+        } else {
+            self.scenes.eval.clone()
+        }
+    }
+
+    /// The validation scenes: `scenes.val`, else every validation scene of
+    /// [`Self::eval_split`].
+    pub fn val_scenes(&self) -> Vec<SceneId> {
+        if self.scenes.val.is_empty() {
+            self.eval_split().scenes(SplitPart::Val, None)
+        } else {
+            self.scenes.val.clone()
+        }
     }
 
     /// The model configuration (preset sizes, the run's seed).
@@ -622,7 +741,13 @@ mod tests {
         assert_eq!(c.train.limits.train, 30);
         assert_eq!(c.eval.per_room, 250);
         assert_eq!(c.scenes.train_scenes().len(), 80);
-        assert_eq!(c.scenes.eval_scenes().len(), 40);
+        // Selection on validation (the default) tests on 26–30 of each room type, as iTHOR.
+        assert_eq!(c.eval.select, Select::Val);
+        assert_eq!(c.eval_scenes().len(), 20);
+        assert_eq!(c.val_scenes().len(), 20);
+        let mut reference = c.clone();
+        reference.eval.select = Select::Test;
+        assert_eq!(reference.eval_scenes().len(), 40, "the paper's 21–30");
         c.validate().unwrap();
         let back: RunConfig = toml::from_str(&c.to_toml()).unwrap();
         assert_eq!(back, c);

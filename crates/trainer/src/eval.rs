@@ -19,7 +19,7 @@ use nav_env::{OraclePolicy, PlayOptions, Policy, RandomPolicy, SceneSet, StepLim
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use reward_shaping::AnyReward;
-use scene_core::{Action, DataDir, Progress};
+use scene_core::{Action, DataDir, Progress, SplitPart};
 use serde::{Deserialize, Serialize};
 
 use crate::checkpoint::{self, TrainState};
@@ -297,18 +297,33 @@ fn with_overrides(mut cfg: RunConfig, overrides: &EvalOverrides) -> Result<RunCo
     if let Some(m) = overrides.path_metric {
         cfg.eval.path_metric = m;
     }
+    if let Some(s) = overrides.select {
+        cfg.eval.select = s;
+    }
     cfg.validate()?;
     Ok(cfg)
 }
 
-/// The episode set to evaluate on: `file`, else the configuration's `eval.episodes`, else a set
-/// generated from the configuration (saved as `save_dir/episodes-….json` when `save_dir` is
-/// given). Returns the set, its label for the report (a path) and its short label (a file
-/// stem).
+/// Which of a run's episode sets: the test set it reports, or the validation set of model
+/// selection.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SetPart {
+    /// The test set: `eval.episodes`, else generated from [`RunConfig::eval_scenes`].
+    Test,
+    /// The validation set, generated from [`RunConfig::val_scenes`] with `eval.val_per_room`
+    /// episodes per room type.
+    Val,
+}
+
+/// The episode set to evaluate on: `file`, else (for the test set) the configuration's
+/// `eval.episodes`, else a set generated from the configuration (saved as
+/// `save_dir/episodes-<split>-<part>-<seed>.json` when `save_dir` is given). Returns the set,
+/// its label for the report (a path) and its short label (a file stem).
 fn episode_set(
     cfg: &RunConfig,
     data: &DataDir,
     file: Option<&Path>,
+    which: SetPart,
     save_dir: Option<&Path>,
     progress: &dyn Progress,
 ) -> Result<(EpisodeSet, String, String)> {
@@ -316,23 +331,29 @@ fn episode_set(
         p.file_stem()
             .map_or_else(String::new, |s| s.to_string_lossy().into_owned())
     };
-    let (set, label, short) = match file.or(cfg.eval.episodes.as_deref()) {
+    let given = match which {
+        SetPart::Test => file.or(cfg.eval.episodes.as_deref()),
+        SetPart::Val => file,
+    };
+    let (set, label, short) = match given {
         Some(p) => (EpisodeSet::load(p)?, p.display().to_string(), stem(p)),
         None => {
-            let scenes = load_scenes(cfg, data, &cfg.scenes.eval_scenes(), progress)?;
+            let (scenes, part, per_room) = match which {
+                SetPart::Test => (cfg.eval_scenes(), cfg.scenes.eval_part, cfg.eval.per_room),
+                SetPart::Val => (cfg.val_scenes(), SplitPart::Val, cfg.eval.val_per_room),
+            };
+            let split = cfg.eval_split();
+            let scenes = load_scenes(cfg, data, &scenes, progress)?;
             let targets = |room| cfg.scenes.targets.targets(room);
             let set = generate(
                 scenes.tasks(),
                 &targets,
-                cfg.scenes.split,
-                cfg.scenes.eval_part,
-                cfg.eval.per_room,
+                split,
+                part,
+                per_room,
                 cfg.eval.episode_seed,
             )?;
-            let name = format!(
-                "episodes-{}-{}-{}.json",
-                cfg.scenes.split, cfg.scenes.eval_part, cfg.eval.episode_seed
-            );
+            let name = format!("episodes-{split}-{part}-{}.json", cfg.eval.episode_seed);
             let short = stem(Path::new(&name));
             match save_dir {
                 Some(dir) => {
@@ -363,9 +384,143 @@ fn scenes_of(
     load_scenes(cfg, data, &scenes, progress)
 }
 
+/// One episode set of one run, with its scenes, reward and priors loaded, to score any number
+/// of the run's checkpoints on ([`RunEvaluator::evaluate`]).
+pub struct RunEvaluator {
+    run: PathBuf,
+    cfg: RunConfig,
+    device: burn::tensor::Device,
+    priors: std::sync::Arc<Priors>,
+    reward: AnyReward,
+    scenes: SceneSet,
+    set: EpisodeSet,
+    label: String,
+    set_label: String,
+    hash: String,
+}
+
+impl RunEvaluator {
+    /// The `which` set of run `run` (its configuration with `overrides` applied), `file` if
+    /// given; a generated set is saved in `run/eval/`.
+    ///
+    /// # Errors
+    /// [`Error::NotARun`], configuration, device, data and episode errors (an empty episode
+    /// set is one).
+    pub fn open(
+        run: &Path,
+        data: &DataDir,
+        file: Option<&Path>,
+        which: SetPart,
+        overrides: &EvalOverrides,
+        progress: &dyn Progress,
+    ) -> Result<RunEvaluator> {
+        let cfg = with_overrides(RunConfig::load_run(run)?, overrides)?;
+        let device = overrides.device.device()?;
+        let priors = std::sync::Arc::new(Priors::load(data)?);
+        let reward = reward_for(&cfg, data)?;
+        let eval_dir = run.join("eval");
+        let (set, label, set_label) =
+            episode_set(&cfg, data, file, which, Some(&eval_dir), progress)?;
+        let scenes = scenes_of(&cfg, data, &set.episodes, progress)?;
+        Ok(RunEvaluator {
+            run: run.to_owned(),
+            hash: set_hash(&set),
+            cfg,
+            device,
+            priors,
+            reward,
+            scenes,
+            set,
+            label,
+            set_label,
+        })
+    }
+
+    /// The run's configuration, overrides applied.
+    pub fn config(&self) -> &RunConfig {
+        &self.cfg
+    }
+
+    /// The episode set's short label (its file stem).
+    pub fn set_label(&self) -> &str {
+        &self.set_label
+    }
+
+    /// The name [`RunEvaluator::evaluate`] gives the result of checkpoint `found` unless told
+    /// another ([`result_name`]).
+    pub fn result_name(&self, found: &checkpoint::Found) -> String {
+        let ckpt_name = found
+            .dir
+            .file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+        result_name(
+            &ckpt_name,
+            &self.hash,
+            self.cfg.eval.greedy,
+            self.cfg.eval.seed,
+        )
+    }
+
+    /// Scores checkpoint `found` on the set and writes `run/eval/<name>.json` (`name`, else
+    /// [`RunEvaluator::result_name`]).
+    ///
+    /// # Errors
+    /// Checkpoint errors (a model of another kind is one), episode and I/O errors.
+    pub fn evaluate(
+        &self,
+        found: &checkpoint::Found,
+        name: Option<&str>,
+        progress: &dyn Progress,
+    ) -> Result<(EvalReport, PathBuf)> {
+        let cfg = &self.cfg;
+        let (model, _) =
+            agents::checkpoint::load_kind(&found.model(), cfg.model.kind, &self.device)?;
+        let encoder = Encoder::for_config(self.priors.clone(), &model.config());
+        let opts = EvalOptions {
+            greedy: cfg.eval.greedy,
+            seed: cfg.eval.seed,
+            envs: cfg.eval.envs,
+            limits: cfg.train.limits,
+        };
+        let results = play(
+            &model,
+            &encoder,
+            &self.scenes,
+            &self.reward,
+            &self.set.episodes,
+            &opts,
+            progress,
+        )?;
+        let report = EvalReport {
+            run: self.run.clone(),
+            checkpoint: found.dir.clone(),
+            trained_episodes: found.state.episodes,
+            episodes: self.label.clone(),
+            greedy: cfg.eval.greedy,
+            seed: (!cfg.eval.greedy).then_some(cfg.eval.seed),
+            set_label: self.set_label.clone(),
+            set_hash: self.hash.clone(),
+            policy: None,
+            metric: cfg.eval.path_metric,
+            summary: Summary::of(&results, PathMetric::Actions),
+            summary_metres: Summary::of(&results, PathMetric::Metres),
+            results,
+        };
+        let name = name.map_or_else(|| self.result_name(found), str::to_owned);
+        let out = self.run.join("eval").join(format!("{name}.json"));
+        write_atomic(
+            &out,
+            serde_json::to_string_pretty(&report)
+                .expect("serialises")
+                .as_bytes(),
+        )?;
+        Ok((report, out))
+    }
+}
+
 /// Evaluates the latest checkpoint of run `run` on `episodes_file` (or on the run's generated
-/// evaluation set) and writes `run/eval/<name>.json`: [`result_name`] of the checkpoint, the
-/// set and the policy mode, unless `overrides.name` names it.
+/// test set) and writes `run/eval/<name>.json`: [`result_name`] of the checkpoint, the set and
+/// the policy mode, unless `overrides.name` names it.
 ///
 /// # Errors
 /// [`Error::NotARun`] when `run` holds no run; checkpoint, data and episode errors (an empty
@@ -377,65 +532,11 @@ pub fn evaluate_run(
     overrides: &EvalOverrides,
     progress: &dyn Progress,
 ) -> Result<(EvalReport, PathBuf)> {
-    let cfg = with_overrides(RunConfig::load_run(run)?, overrides)?;
+    RunConfig::load_run(run)?;
     let found = checkpoint::latest(run)?
         .ok_or_else(|| Error::Checkpoint(format!("{}: no checkpoint", run.display())))?;
-    let device = overrides.device.device()?;
-    let (model, _) = agents::checkpoint::load_kind(&found.model(), cfg.model.kind, &device)?;
-    let priors = std::sync::Arc::new(Priors::load(data)?);
-    let encoder = Encoder::for_config(priors, &model.config());
-    let reward = reward_for(&cfg, data)?;
-    let eval_dir = run.join("eval");
-    let (set, label, set_label) =
-        episode_set(&cfg, data, episodes_file, Some(&eval_dir), progress)?;
-    let scenes = scenes_of(&cfg, data, &set.episodes, progress)?;
-    let opts = EvalOptions {
-        greedy: cfg.eval.greedy,
-        seed: cfg.eval.seed,
-        envs: cfg.eval.envs,
-        limits: cfg.train.limits,
-    };
-    let results = play(
-        &model,
-        &encoder,
-        &scenes,
-        &reward,
-        &set.episodes,
-        &opts,
-        progress,
-    )?;
-    let hash = set_hash(&set);
-    let report = EvalReport {
-        run: run.to_owned(),
-        checkpoint: found.dir.clone(),
-        trained_episodes: found.state.episodes,
-        episodes: label,
-        greedy: cfg.eval.greedy,
-        seed: (!cfg.eval.greedy).then_some(cfg.eval.seed),
-        set_label: set_label.clone(),
-        set_hash: hash.clone(),
-        policy: None,
-        metric: cfg.eval.path_metric,
-        summary: Summary::of(&results, PathMetric::Actions),
-        summary_metres: Summary::of(&results, PathMetric::Metres),
-        results,
-    };
-    let ckpt_name = found
-        .dir
-        .file_name()
-        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-    let name = overrides
-        .name
-        .clone()
-        .unwrap_or_else(|| result_name(&ckpt_name, &hash, cfg.eval.greedy, cfg.eval.seed));
-    let out = eval_dir.join(format!("{name}.json"));
-    write_atomic(
-        &out,
-        serde_json::to_string_pretty(&report)
-            .expect("serialises")
-            .as_bytes(),
-    )?;
-    Ok((report, out))
+    let ev = RunEvaluator::open(run, data, episodes_file, SetPart::Test, overrides, progress)?;
+    ev.evaluate(&found, overrides.name.as_deref(), progress)
 }
 
 /// Scores a baseline policy on `episodes_file` (or on the set `cfg` generates) with the
@@ -453,7 +554,8 @@ pub fn evaluate_baseline(
 ) -> Result<EvalReport> {
     let cfg = with_overrides(cfg.clone(), overrides)?;
     let reward = reward_for(&cfg, data)?;
-    let (set, label, set_label) = episode_set(&cfg, data, episodes_file, None, progress)?;
+    let (set, label, set_label) =
+        episode_set(&cfg, data, episodes_file, SetPart::Test, None, progress)?;
     let scenes = scenes_of(&cfg, data, &set.episodes, progress)?;
     let opts = PlayOptions {
         envs: cfg.eval.envs,
@@ -505,6 +607,8 @@ pub struct EvalOverrides {
     pub name: Option<String>,
     /// Where the network runs (`--device`); the checkpoint loads on any device.
     pub device: crate::compute::Compute,
+    /// Model selection rule (`eval.select`).
+    pub select: Option<crate::config::Select>,
 }
 
 /// What a run folder holds: its checkpoints and its evaluation results ([`list_run`]).

@@ -12,7 +12,9 @@
 //! - [`manifest`]: the run manifest (version, revision, configuration, command line, seeds,
 //!   data, machine, one session per invocation).
 //! - [`eval`]: a trained model as a [`nav_env::Policy`] ([`eval::ModelPolicy`]), and the
-//!   evaluation of a run folder's latest checkpoint.
+//!   evaluation of a run folder's checkpoints ([`eval::RunEvaluator`]).
+//! - [`select`]: model selection (`eval.select`: the best checkpoint on validation, on the
+//!   test set as the reference does, or the latest) and `RUN/selection.json`.
 //!
 //! ```no_run
 //! use trainer::config::RunConfig;
@@ -34,6 +36,7 @@ pub use nav_env::io;
 pub mod manifest;
 pub mod optim;
 pub mod rollout;
+pub mod select;
 pub mod setup;
 pub mod sweep;
 pub mod train;
