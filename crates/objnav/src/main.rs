@@ -9,6 +9,7 @@
 //! objnav eval runs/x                               SR, SPL, L>=5 on the test episodes
 //! objnav sweep sweeps/rewards.toml --jobs 2        a grid of runs, restartable
 //! objnav plot runs/x-seed1 runs/x-seed2 --out fig  learning curves, PNG and SVG
+//! objnav report runs/sweep --out report            Tables 1 and 2, claims, curves
 //! ```
 //!
 //! Every command reads the iTHOR data shipped with objnav, or the folder `--data-dir` or
@@ -33,6 +34,7 @@ mod cmd_eval;
 mod cmd_plot;
 mod cmd_prepare;
 mod cmd_render;
+mod cmd_report;
 mod cmd_sweep;
 mod cmd_train;
 mod data;
@@ -92,6 +94,8 @@ enum Command {
     Episode(cmd_episode::Args),
     /// Draw learning curves of training runs (PNG and SVG), seeds grouped as mean and band.
     Plot(cmd_plot::Args),
+    /// Report a study: Tables 1 and 2 beside the paper's, per room, baselines, curves, claims.
+    Report(cmd_report::Args),
 }
 
 #[derive(Subcommand)]
@@ -174,6 +178,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Episode(args) => cmd_episode::run(args, &data),
         Command::Plot(args) => cmd_plot::run(args),
+        Command::Report(args) => cmd_report::run(args, &data),
         Command::Scene {
             command: SceneCommand::Show { scene, png, pose },
         } => {

@@ -186,7 +186,9 @@ fn sorted_entries(dir: &Path) -> Result<Vec<PathBuf>> {
     Ok(out)
 }
 
-fn read_baselines(dir: &Path, found: &mut Found) {
+/// Reads every JSON file of a `baselines/` folder into `found` (files that are not baseline
+/// results are listed as skipped).
+pub fn read_baselines(dir: &Path, found: &mut Found) {
     let entries = match sorted_entries(dir) {
         Ok(e) => e,
         Err(e) => {
