@@ -19,7 +19,7 @@ pub enum Error {
         source: std::io::Error,
     },
     /// A file does not hold what it should: a field is missing, of the wrong type or invalid.
-    #[error("{}: {field}: {reason}", path.display())]
+    #[error("{}: {}{reason}", path.display(), field_prefix(field))]
     Field {
         /// The file.
         path: PathBuf,
@@ -36,6 +36,15 @@ pub enum Error {
         /// What went wrong.
         reason: String,
     },
+}
+
+/// `field: `, or nothing for the file as a whole (`-`).
+fn field_prefix(field: &str) -> String {
+    if field == "-" {
+        String::new()
+    } else {
+        format!("{field}: ")
+    }
 }
 
 impl Error {

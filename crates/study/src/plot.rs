@@ -115,6 +115,17 @@ pub fn curves(
     out
 }
 
+/// `12000` as `12k`, `1500000` as `1.5M`, `250` as `250`.
+pub fn fmt_count(x: f64) -> String {
+    let (v, unit) = match x.abs() {
+        a if a >= 1e6 => (x / 1e6, "M"),
+        a if a >= 1e3 => (x / 1e3, "k"),
+        _ => (x, ""),
+    };
+    let t = format!("{v:.1}");
+    format!("{}{unit}", t.strip_suffix(".0").unwrap_or(&t))
+}
+
 /// The tab10 palette.
 const COLORS: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
@@ -174,6 +185,7 @@ where
         chart
             .configure_mesh()
             .x_desc("training episodes")
+            .x_label_formatter(&|x| fmt_count(*x))
             .y_desc(*y_label)
             .label_style(("sans-serif", 15))
             .axis_desc_style(("sans-serif", 17))
@@ -301,6 +313,9 @@ mod tests {
         assert!((band[1].1 - 2.0).abs() < 1e-12 && (band[1].2 - 5.0).abs() < 1e-12);
         assert!(mean_band(&[vec![(0.0, 1.0)], vec![(5.0, 1.0)]]).is_none());
         assert!(mean_band(&[]).is_none());
+        assert_eq!(fmt_count(4000.0), "4k");
+        assert_eq!(fmt_count(1_500_000.0), "1.5M");
+        assert_eq!(fmt_count(250.0), "250");
     }
 
     #[test]
