@@ -125,6 +125,22 @@ fn study(root: &Path) {
             }
         }
     }
+    // The reference code's reading of SAVN's r_base and r_depth, two seeds.
+    for (variant, successes) in [("sparse", 5), ("dense-depth", 2)] {
+        for seed in 1..=2usize {
+            let run = root.join(format!("code/variant={variant},seed={seed}"));
+            write(
+                &run.join("config.toml"),
+                &format!(
+                    "[model]\nkind = \"savn\"\npreset = \"compact\"\n\n[reward]\nkind = \"reference-code\"\nvariant = \"{variant}\"\n\n[train]\nseed = {seed}\nepisodes = 100\n"
+                ),
+            );
+            write(
+                &run.join("eval/ep000000100-set0badc0de-sample-s1.json"),
+                &eval_report(100, successes + seed - 1, None),
+            );
+        }
+    }
     write(
         &root.join("baselines/random.json"),
         &eval_report(0, 1, Some("random")),
@@ -180,7 +196,7 @@ fn a_synthetic_study_is_reported_and_broken_runs_are_named() {
         String::from_utf8_lossy(&o.stderr)
     );
     assert!(
-        stdout.contains("36 runs in 1 tables, 2 skipped"),
+        stdout.contains("40 runs in 2 tables, 2 skipped"),
         "{stdout}"
     );
 
@@ -216,6 +232,18 @@ fn a_synthetic_study_is_reported_and_broken_runs_are_named() {
     assert!(
         t1.contains("| GCN | 33.1 (0.8) |"),
         "the paper's table follows: {t1}"
+    );
+    // The reference code's reading: r_bin is shared, r_base and r_depth are its own; SAVN
+    // r_base from 5 and 6 successes, 2 seeds.
+    assert!(
+        t1.contains("## Table 1: success rate (%), reference-code"),
+        "{t1}"
+    );
+    assert!(
+        t1.contains(
+            "| SAVN | 40.0 (8.2) | **55.0 (5.0)** <sup>n=2</sup> | 25.0 (5.0) <sup>n=2</sup> |"
+        ),
+        "{t1}"
     );
     let tex = std::fs::read_to_string(out.join("table2.tex")).unwrap();
     assert!(tex.contains("\\textbf{"), "{tex}");

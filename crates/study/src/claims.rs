@@ -261,22 +261,22 @@ const DISTANCE: [&str; 2] = ["r_depth", "r_area"];
 const SPARSE: [&str; 2] = ["r_bin", "r_base"];
 
 fn part(title: String, tests: Vec<Test>, aggregate_over_models: bool) -> Part {
-    let paper_tests: Vec<Verdict> = tests
+    let paper_tests = tests
         .iter()
         .filter(|t| {
             t.model
                 .as_deref()
                 .is_none_or(|m| paper::MODELS.contains(&m))
         })
-        .map(|t| t.verdict)
-        .collect();
+        .collect::<Vec<&Test>>();
+    let tested = paper_tests.iter().filter(|t| t.ci.is_some()).count();
+    let paper_tests: Vec<Verdict> = paper_tests.iter().map(|t| t.verdict).collect();
     let (verdict, rule) = if aggregate_over_models {
         (
             aggregate(&paper_tests, paper::MODELS.len()),
             format!(
-                "over the paper's {} models (others shown, not counted): supported if ≥ 3 supported, contradicted if ≥ 2 contradicted; {} of {} tested",
+                "over the paper's {} models (others shown, not counted): supported if ≥ 3 supported, contradicted if ≥ 2 contradicted; {tested} of {} could be tested",
                 paper::MODELS.len(),
-                paper_tests.len(),
                 paper::MODELS.len()
             ),
         )

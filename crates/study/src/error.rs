@@ -68,3 +68,25 @@ impl Error {
 
 /// `Result` with this crate's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn messages_name_the_file_the_field_and_the_reason() {
+        let e = Error::field(
+            Path::new("runs/a/selection.json"),
+            "select",
+            "`best`: expected val, test or last",
+        );
+        assert_eq!(
+            e.to_string(),
+            "runs/a/selection.json: select: `best`: expected val, test or last"
+        );
+        let whole = Error::field(Path::new("x.json"), "-", "not JSON");
+        assert_eq!(whole.to_string(), "x.json: not JSON");
+        let io = Error::io(Path::new("gone"))(std::io::Error::from(std::io::ErrorKind::NotFound));
+        assert!(io.to_string().starts_with("gone: "), "{io}");
+    }
+}

@@ -102,8 +102,8 @@ pub fn write_report(study: &Study, roots: &[PathBuf], out: &Path) -> Result<Vec<
     );
     let mut rooms_csv = String::from(table::ROOMS_CSV_HEADER);
     for t in &study.tables {
-        rooms.push_str(&table::rooms_markdown(t));
-        rooms_csv.push_str(&table::rooms_csv(t));
+        rooms.push_str(&table::rooms_markdown(t, &study.baselines));
+        rooms_csv.push_str(&table::rooms_csv(t, &study.baselines));
     }
     write(&out.join("rooms.md"), &rooms, &mut written)?;
     write(&out.join("rooms.csv"), &rooms_csv, &mut written)?;

@@ -516,8 +516,8 @@ pub fn csv(t: &Table, metric: Metric, baselines: &[BaselineResult]) -> String {
 }
 
 /// The per-room tables of one study table as Markdown: per metric, rows model × room type,
-/// the same columns as Tables 1 and 2.
-pub fn rooms_markdown(t: &Table) -> String {
+/// then the matching baselines × room type, the same columns as Tables 1 and 2.
+pub fn rooms_markdown(t: &Table, baselines: &[BaselineResult]) -> String {
     let mut s = format!("## {}\n\n{}\n\n", t.title(), caption(t));
     for metric in Metric::ALL {
         let _ = writeln!(s, "### {}\n", metric_title(metric));
@@ -545,6 +545,28 @@ pub fn rooms_markdown(t: &Table) -> String {
                 }
             }
         }
+        let many = t.sets().len() > 1;
+        for (policy, set, b) in baselines_for(t, baselines) {
+            let Some(b) = b else { continue };
+            let name = if many {
+                format!("{policy} (set {set})")
+            } else {
+                policy
+            };
+            for room in RoomType::ALL {
+                let Some((a, l)) = b.summary.per_room.get(&room) else {
+                    continue;
+                };
+                let v = values_of(a, l);
+                let _ = write!(s, "| {name} | {} |", room_label(room));
+                for bucket in Bucket::ALL {
+                    for _ in &t.columns {
+                        let _ = write!(s, " {:.1} |", v[crate::study::value_index(metric, bucket)]);
+                    }
+                }
+                s.push('\n');
+            }
+        }
         s.push('\n');
     }
     s
@@ -563,9 +585,32 @@ pub fn room_label(room: RoomType) -> &'static str {
 /// The header of the per-room CSV.
 pub const ROOMS_CSV_HEADER: &str = "reading,variant,model,reward,room,metric,bucket,mean,std,n\n";
 
-/// The per-room numbers of one study table as CSV rows (no header), in %.
-pub fn rooms_csv(t: &Table) -> String {
+/// The per-room numbers of one study table as CSV rows (no header), in %; the matching
+/// baselines follow with reward `*`.
+pub fn rooms_csv(t: &Table, baselines: &[BaselineResult]) -> String {
     let mut s = String::new();
+    for (policy, _, b) in baselines_for(t, baselines) {
+        let Some(b) = b else { continue };
+        for (room, (a, l)) in &b.summary.per_room {
+            let v = values_of(a, l);
+            for metric in Metric::ALL {
+                for bucket in Bucket::ALL {
+                    s.push_str(&csv_line(&[
+                        t.reading.name().to_owned(),
+                        t.variant.clone(),
+                        policy.clone(),
+                        "*".to_owned(),
+                        room_label(*room).to_owned(),
+                        metric.name().to_owned(),
+                        bucket.ascii().to_owned(),
+                        format!("{:.4}", v[crate::study::value_index(metric, bucket)]),
+                        format!("{:.4}", 0.0),
+                        "1".to_owned(),
+                    ]));
+                }
+            }
+        }
+    }
     for model in &t.models {
         for column in &t.columns {
             let Some(cell) = t.cell(model, column) else {
@@ -680,9 +725,11 @@ mod tests {
             paper.contains("| GCN | 33.1 (0.8) | 33.3 (1.4) | 31.7 (0.7) | **35.3 (0.5)** |"),
             "{paper}"
         );
-        let rooms = rooms_markdown(t);
+        let rooms = rooms_markdown(t, &b);
         assert!(rooms.contains("| GCN | Kitchen | 32.0 (0.8) |"), "{rooms}");
-        assert!(rooms_csv(t).contains("gcn,r_depth,Kitchen,SPL,L>=1,20.0000,0.0000,3"));
+        assert!(rooms.contains("| oracle | Kitchen | 31.0 |"), "{rooms}");
+        assert!(rooms_csv(t, &b).contains("paper-text,,oracle,*,Kitchen,SR,L>=1,31.0000"));
+        assert!(rooms_csv(t, &b).contains("gcn,r_depth,Kitchen,SPL,L>=1,20.0000,0.0000,3"));
         assert_eq!(csv_field("a,b"), "\"a,b\"");
         assert_eq!(tex_escape("a_b ≥ 5%"), "a\\_b $\\geq$ 5\\%");
     }
