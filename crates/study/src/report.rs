@@ -330,7 +330,7 @@ fn index(
                 .as_ref()
                 .map_or("selection.json".to_owned(), |f| format!(
                     "`{}`",
-                    f.display()
+                    rel(f, &r.dir)
                 ))
         );
     }

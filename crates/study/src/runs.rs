@@ -420,10 +420,9 @@ fn newest_result(dir: &Path, notes: &mut Vec<Note>) -> Result<TestResult> {
         }
         match &best {
             Some((b, _, _)) if b.trained_episodes > r.trained_episodes => {}
-            Some((b, bf, _)) if b.trained_episodes == r.trained_episodes => {
+            Some((b, _, _)) if b.trained_episodes == r.trained_episodes => {
                 // Files are visited in name order; the first of equals is kept.
-                ties.push(file.clone());
-                let _ = bf;
+                ties.push(file);
             }
             _ => {
                 ties.clear();
@@ -526,6 +525,7 @@ mod tests {
         write(&a.join("config.toml"), cfg);
         write(&a.join("eval/ep1.json"), &result_json(100, 0.2));
         write(&a.join("eval/ep2.json"), &result_json(200, 0.4));
+        write(&a.join("eval/ep3.json"), &result_json(200, 0.9));
         write(
             &a.join("eval/episodes-x.json"),
             r#"{"format": "objnav-episodes", "episodes": []}"#,
@@ -600,6 +600,15 @@ mod tests {
         assert!(why("model.json").contains("policy"), "{:?}", found.skipped);
         assert!(why("missing").contains("not a folder"));
         assert!(found.notes.iter().any(|n| n.reason.contains("line 3")));
+        assert!(
+            found
+                .notes
+                .iter()
+                .any(|n| n.path.ends_with("a/eval/ep3.json")
+                    && n.reason.contains("another result at 200")),
+            "{:?}",
+            found.notes
+        );
         assert!(
             found
                 .notes
