@@ -15,6 +15,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context as _, anyhow, bail};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use study::plot::{COLORS, Spread, fmt_count};
 use trainer::train::LogLine;
 
 /// Arguments of `objnav plot`.
@@ -342,20 +343,6 @@ struct Mean {
     band: Vec<(f64, f64, f64)>,
 }
 
-/// The tab10 palette.
-const COLORS: [RGBColor; 10] = [
-    RGBColor(31, 119, 180),
-    RGBColor(255, 127, 14),
-    RGBColor(44, 160, 44),
-    RGBColor(214, 39, 40),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(127, 127, 127),
-    RGBColor(188, 189, 34),
-    RGBColor(23, 190, 207),
-];
-
 fn curves(
     runs: &[Run],
     groups: &[Vec<usize>],
@@ -414,70 +401,14 @@ fn curves(
 }
 
 /// The mean and band of several runs over the episodes they all cover, each run linearly
-/// interpolated at every logged episode count of any of them; `None` without overlap.
+/// interpolated at every logged episode count of any of them; `None` without overlap
+/// (`study::plot::mean_band`, shared with `objnav report`).
 fn mean_band(series: &[Vec<(f64, f64)>], band: Band) -> Option<Mean> {
-    let lo = series
-        .iter()
-        .map(|s| s.first().map_or(f64::INFINITY, |p| p.0))
-        .fold(f64::NEG_INFINITY, f64::max);
-    let hi = series
-        .iter()
-        .map(|s| s.last().map_or(f64::NEG_INFINITY, |p| p.0))
-        .fold(f64::INFINITY, f64::min);
-    if lo > hi {
-        return None;
-    }
-    let mut xs: Vec<f64> = series
-        .iter()
-        .flatten()
-        .map(|p| p.0)
-        .filter(|&x| x >= lo && x <= hi)
-        .collect();
-    xs.sort_by(f64::total_cmp);
-    xs.dedup();
-    let mut line = Vec::with_capacity(xs.len());
-    let mut area = Vec::with_capacity(xs.len());
-    for x in xs {
-        let ys: Vec<f64> = series.iter().map(|s| interpolate(s, x)).collect();
-        let n = ys.len() as f64;
-        let m = ys.iter().sum::<f64>() / n;
-        let (a, b) = match band {
-            Band::MinMax => (
-                ys.iter().copied().fold(f64::INFINITY, f64::min),
-                ys.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-            ),
-            Band::Std => {
-                let sd = (ys.iter().map(|y| (y - m).powi(2)).sum::<f64>() / n).sqrt();
-                (m - sd, m + sd)
-            }
-        };
-        line.push((x, m));
-        area.push((x, a, b));
-    }
-    Some(Mean { line, band: area })
-}
-
-/// The series' value at `x` (inside its range), linear between logged points.
-fn interpolate(s: &[(f64, f64)], x: f64) -> f64 {
-    let i = s.partition_point(|p| p.0 < x);
-    match (i.checked_sub(1).map(|j| s[j]), s.get(i)) {
-        (_, Some(&(x1, y1))) if x1 <= x => y1,
-        (Some((x0, y0)), Some(&(x1, y1))) => y0 + (y1 - y0) * (x - x0) / (x1 - x0),
-        (Some((_, y0)), None) => y0,
-        (None, Some(&(_, y1))) => y1,
-        (None, None) => f64::NAN,
-    }
-}
-
-/// `12000` as `12k`, `1500000` as `1.5M`.
-fn fmt_count(x: f64) -> String {
-    let (v, unit) = match x.abs() {
-        a if a >= 1e6 => (x / 1e6, "M"),
-        a if a >= 1e3 => (x / 1e3, "k"),
-        _ => (x, ""),
+    let spread = match band {
+        Band::MinMax => Spread::MinMax,
+        Band::Std => Spread::Std,
     };
-    let t = format!("{v:.1}");
-    format!("{}{unit}", t.strip_suffix(".0").unwrap_or(&t))
+    study::plot::mean_band(series, spread).map(|(line, band)| Mean { line, band })
 }
 
 /// An axis value, short: `0.25`, `-0.05`, `100`, `1.2k`, `2.5e-7`.

@@ -4,7 +4,7 @@
 //! count that all runs of the cell cover.
 //!
 //! Text is drawn with DejaVu Sans, compiled in (the `dejavu` crate), so no system font is
-//! needed.
+//! needed. [`mean_band`], [`fmt_count`] and [`COLORS`] are shared with `objnav plot`.
 
 use std::path::{Path, PathBuf};
 use std::sync::Once;
@@ -42,9 +42,19 @@ pub fn interpolate(s: &[(f64, f64)], x: f64) -> f64 {
 /// A mean line and its band `(x, lo, hi)`.
 pub type MeanBand = (Vec<(f64, f64)>, Vec<(f64, f64, f64)>);
 
-/// Mean ± population std of several series over the episodes they all cover; `None` without
-/// overlap or without series.
-pub fn mean_band(series: &[Vec<(f64, f64)>]) -> Option<MeanBand> {
+/// The band drawn around a mean of several runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Spread {
+    /// From the lowest run to the highest.
+    MinMax,
+    /// Mean ± one population standard deviation.
+    Std,
+}
+
+/// The mean and band of several series over the episodes they all cover, each linearly
+/// interpolated at every x any of them logged there; `None` without overlap or without
+/// series.
+pub fn mean_band(series: &[Vec<(f64, f64)>], spread: Spread) -> Option<MeanBand> {
     if series.is_empty() || series.iter().any(Vec::is_empty) {
         return None;
     }
@@ -67,15 +77,24 @@ pub fn mean_band(series: &[Vec<(f64, f64)>]) -> Option<MeanBand> {
         .collect();
     xs.sort_by(f64::total_cmp);
     xs.dedup();
-    let mut mean = Vec::new();
-    let mut band = Vec::new();
+    let mut mean = Vec::with_capacity(xs.len());
+    let mut band = Vec::with_capacity(xs.len());
     for x in xs {
         let ys: Vec<f64> = series.iter().map(|s| interpolate(s, x)).collect();
         let n = ys.len() as f64;
         let m = ys.iter().sum::<f64>() / n;
-        let sd = (ys.iter().map(|y| (y - m).powi(2)).sum::<f64>() / n).sqrt();
+        let (a, b) = match spread {
+            Spread::MinMax => (
+                ys.iter().copied().fold(f64::INFINITY, f64::min),
+                ys.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            ),
+            Spread::Std => {
+                let sd = (ys.iter().map(|y| (y - m).powi(2)).sum::<f64>() / n).sqrt();
+                (m - sd, m + sd)
+            }
+        };
         mean.push((x, m));
-        band.push((x, m - sd, m + sd));
+        band.push((x, a, b));
     }
     Some((mean, band))
 }
@@ -104,7 +123,7 @@ pub fn curves(
             })
             .filter(|s: &Vec<(f64, f64)>| !s.is_empty())
             .collect();
-        if let Some((mean, band)) = mean_band(&series) {
+        if let Some((mean, band)) = mean_band(&series, Spread::Std) {
             out.push(Curve {
                 label: format!("{} (n={})", column.label(), series.len()),
                 mean,
@@ -127,7 +146,7 @@ pub fn fmt_count(x: f64) -> String {
 }
 
 /// The tab10 palette.
-const COLORS: [RGBColor; 10] = [
+pub const COLORS: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -307,12 +326,14 @@ mod tests {
     fn bands_cover_the_common_episodes() {
         let a = vec![(0.0, 0.0), (10.0, 10.0)];
         let b = vec![(0.0, 2.0), (5.0, 2.0), (20.0, 2.0)];
-        let (m, band) = mean_band(&[a, b]).unwrap();
+        let (m, band) = mean_band(&[a.clone(), b.clone()], Spread::Std).unwrap();
         assert_eq!(m.iter().map(|p| p.0).collect::<Vec<_>>(), [0.0, 5.0, 10.0]);
         assert!((m[1].1 - 3.5).abs() < 1e-12);
         assert!((band[1].1 - 2.0).abs() < 1e-12 && (band[1].2 - 5.0).abs() < 1e-12);
-        assert!(mean_band(&[vec![(0.0, 1.0)], vec![(5.0, 1.0)]]).is_none());
-        assert!(mean_band(&[]).is_none());
+        let (_, range) = mean_band(&[a, b], Spread::MinMax).unwrap();
+        assert!((range[1].1 - 2.0).abs() < 1e-12 && (range[1].2 - 5.0).abs() < 1e-12);
+        assert!(mean_band(&[vec![(0.0, 1.0)], vec![(5.0, 1.0)]], Spread::Std).is_none());
+        assert!(mean_band(&[], Spread::MinMax).is_none());
         assert_eq!(fmt_count(4000.0), "4k");
         assert_eq!(fmt_count(1_500_000.0), "1.5M");
         assert_eq!(fmt_count(250.0), "250");
