@@ -50,7 +50,22 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
     if args.baselines {
         let needs = study::report::baseline_needs(&study);
         if !needs.is_empty() {
-            let data = data.get()?;
+            let data = match data.get() {
+                Ok(d) => d,
+                Err(e) => {
+                    // The report is still written, saying why the baselines are missing.
+                    for need in needs {
+                        study.skipped.push(Skipped {
+                            path: need.run,
+                            reason: format!(
+                                "no {} baseline for episode set {}: {e:#}",
+                                need.policy, need.set_hash
+                            ),
+                        });
+                    }
+                    return finish(&study, &args);
+                }
+            };
             let progress = Reporter::new(args.quiet);
             std::fs::create_dir_all(&saved)
                 .with_context(|| format!("cannot create {}", saved.display()))?;
@@ -74,7 +89,12 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
             }
         }
     }
-    let written = study::report::write_report(&study, &args.runs, &args.out)
+    finish(&study, &args)
+}
+
+/// Writes the report and says what it holds; an error when no run could be used.
+fn finish(study: &study::study::Study, args: &Args) -> anyhow::Result<()> {
+    let written = study::report::write_report(study, &args.runs, &args.out)
         .with_context(|| format!("writing the report into {}", args.out.display()))?;
     let mut out = std::io::stdout().lock();
     for s in &study.skipped {

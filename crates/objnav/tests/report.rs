@@ -319,3 +319,51 @@ fn nothing_usable_is_an_error_after_the_report() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("no usable run"));
     assert!(out.join("report.md").is_file());
 }
+
+/// `--baselines` without the data to evaluate them still writes the report, which says which
+/// baseline is missing and why.
+#[test]
+fn a_baseline_that_cannot_be_computed_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("runs/a3c-seed1");
+    write(
+        &run.join("config.toml"),
+        "[model]\nkind = \"a3c\"\n[reward]\nkind = \"binary\"\n[train]\nseed = 1\n",
+    );
+    write(
+        &run.join("eval/ep000000100-set0badc0de-sample-s1.json"),
+        &eval_report(100, 5, None),
+    );
+    let out = dir.path().join("report");
+    let o = objnav(&[
+        "--data-dir",
+        "/nonexistent",
+        "report",
+        dir.path().join("runs").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--baselines",
+        "--quiet",
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        stdout.contains("no random baseline for episode set 0badc0de"),
+        "{stdout}"
+    );
+    let t1 = std::fs::read_to_string(out.join("table1.md")).unwrap();
+    assert!(
+        t1.contains("| A3C | **50.0 (0.0)** <sup>n=1</sup>")
+            || t1.contains("| A3C | **50.0 (0.0)** |"),
+        "{t1}"
+    );
+    assert!(
+        t1.contains("No oracle result for episode set 0badc0de"),
+        "{t1}"
+    );
+    let index = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        index.contains("no oracle baseline for episode set 0badc0de"),
+        "{index}"
+    );
+}

@@ -64,7 +64,7 @@ pub fn aggregate(verdicts: &[Verdict], of: usize) -> Verdict {
     let need = of.saturating_sub(1).max(1);
     if sup >= need {
         Verdict::Supported
-    } else if con > of - need {
+    } else if con > of.saturating_sub(need) {
         Verdict::Contradicted
     } else {
         Verdict::NotDecided
