@@ -405,6 +405,44 @@ mod tests {
         }
     }
 
+    /// Every sweep file shipped in `configs/` plans, with the runs its comments promise.
+    #[test]
+    fn the_shipped_sweeps_plan() {
+        let configs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+        for (file, count) in [
+            ("sweep-quick.toml", 4),
+            ("studies/adam-eps.toml", 10),
+            ("studies/paper-text.toml", 80),
+            ("studies/paper-reference.toml", 30),
+        ] {
+            let runs = Sweep::load(&configs.join(file)).unwrap().runs().unwrap();
+            assert_eq!(runs.len(), count, "{file}");
+        }
+        let paper = Sweep::load(&configs.join("studies/paper-text.toml")).unwrap();
+        for r in paper.runs().unwrap() {
+            assert_eq!(r.config.model.preset, agents::Preset::Paper);
+            assert_eq!(r.config.train.episodes, 3_000_000);
+            assert_eq!(r.config.train.keep_checkpoints, 0);
+            assert_eq!(r.config.eval.select, crate::config::Select::Val);
+        }
+        let reference = Sweep::load(&configs.join("studies/paper-reference.toml")).unwrap();
+        let variants: BTreeSet<String> = reference
+            .runs()
+            .unwrap()
+            .iter()
+            .map(|r| {
+                assert_eq!(r.config.reward.kind(), "reference-code");
+                r.config
+                    .to_toml()
+                    .lines()
+                    .find(|l| l.starts_with("variant"))
+                    .unwrap()
+                    .to_owned()
+            })
+            .collect();
+        assert_eq!(variants.len(), 3, "{variants:?}");
+    }
+
     #[test]
     fn shards_are_disjoint_and_cover_the_grid() {
         let runs = sweep(GRID).runs().unwrap();
