@@ -1,4 +1,4 @@
-//! The paper's claims (paper.md, "The paper's claims") tested over seeds.
+//! The paper's claims (as the paper states them in its results and conclusion) tested over seeds.
 //!
 //! Every test is a contrast of cell means written so that the paper's claim says it is
 //! positive, e.g. `SR(best distance reward) − SR(best of r_bin, r_base)`. Its 95 % percentile
