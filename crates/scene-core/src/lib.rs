@@ -1,6 +1,7 @@
 //! The scene model of objnav: AI2-THOR's iTHOR rooms as a navigable world.
 //!
-//! - [`ObjectType`]: the AI2-THOR object types by name;
+//! - [`ObjectType`]: the AI2-THOR object types by name; [`Target`]: what an episode looks for,
+//!   one type or a [`TargetGroup`] of types (v1's `Lamp` = `DeskLamp` or `FloorLamp`);
 //! - [`SceneObject`] and [`Scene`]: objects with axis-aligned and oriented boxes, receptacle
 //!   links and the reachable 0.25 m [`Grid`];
 //! - [`DataDir`]: loads the 120 real scenes (AI2-THOR metadata dumps and ALFRED layouts), or a
@@ -37,6 +38,7 @@ mod object_type;
 pub mod progress;
 mod room;
 mod scene;
+mod target;
 #[cfg(feature = "test-support")]
 pub mod strategies;
 
@@ -55,3 +57,4 @@ pub use object_type::{NUM_OBJECT_TYPES, ObjectType, UnknownObjectType};
 pub use progress::{Progress, Silent};
 pub use room::{RoomType, SceneId, Split, SplitPart};
 pub use scene::{Scene, SceneSummary};
+pub use target::{NUM_TARGET_GROUPS, NUM_TARGETS, Target, TargetGroup, UnknownTarget};
