@@ -1,7 +1,7 @@
 //! What a reward sees of one step: plain data, filled by the trainer from the simulator and
 //! the perception crate.
 
-use scene_core::{Action, AgentState, ObjectType, RoomType};
+use scene_core::{Action, AgentState, ObjectType, RoomType, Target};
 use serde::{Deserialize, Serialize};
 
 /// One object instance in frame after the step.
@@ -93,8 +93,9 @@ pub struct StepContext<'a> {
     /// Whether the episode ends after this step, for any reason (a Done or the step limit).
     /// Only potential-based shaping reads it, to take the potential of the final state as 0.
     pub terminal: bool,
-    /// The episode's target type.
-    pub target: ObjectType,
+    /// The episode's target: one type, or a group whose instances of any member type count as
+    /// the target's (their boxes and depths are the target's).
+    pub target: Target,
     /// The room type of the scene.
     pub room: RoomType,
     /// A number that identifies the scene (the FloorPlan number for iTHOR scenes, any stable
@@ -115,7 +116,7 @@ impl<'a> StepContext<'a> {
     /// and no privileged knowledge or state.
     pub fn new(
         action: Action,
-        target: ObjectType,
+        target: impl Into<Target>,
         room: RoomType,
         sightings: &'a [Sighting],
     ) -> Self {
@@ -123,7 +124,7 @@ impl<'a> StepContext<'a> {
             action,
             success: false,
             terminal: action == Action::Done,
-            target,
+            target: target.into(),
             room,
             scene: 0,
             sightings,

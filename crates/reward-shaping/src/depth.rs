@@ -253,6 +253,35 @@ mod tests {
     }
 
     #[test]
+    fn a_group_target_pays_for_instances_of_any_of_its_types() {
+        use scene_core::RoomType::Bedroom;
+        use crate::{RelationPrior, Sighting, StepContext};
+        use scene_core::{Action, Target, TargetGroup};
+        let lamp = Target::Group(TargetGroup::Lamp);
+        let prior = RelationPrior::from_entries([(Bedroom, lamp, Desk, 0.8)]).unwrap();
+        let r = DepthReward::new(DepthConfig::default(), std::sync::Arc::new(prior)).unwrap();
+        let mut m = r.new_memory();
+        fn step(seen: &[Sighting]) -> StepContext<'_> {
+            StepContext::new(Action::MoveAhead, TargetGroup::Lamp, Bedroom, seen)
+        }
+        // A floor lamp at 2 m is the target: 0.5 · 0.7; the floor is nothing.
+        let seen = [see(1, Floor, true, 0.5, 1.0), see(4, FloorLamp, false, 0.05, 2.0)];
+        let t = r.step(&mut m, &step(&seen));
+        assert_relative_eq!(t.partial_target, 0.35, epsilon = 1e-6);
+        assert_relative_eq!(t.partial_parents, 0.0);
+        // A desk lamp at 1 m is another instance of the target, its desk (Pr 0.8) a parent.
+        let seen = [see(2, Desk, false, 0.2, 3.0), see(5, DeskLamp, true, 0.05, 1.0)];
+        let t = r.step(&mut m, &step(&seen));
+        assert_relative_eq!(t.partial_target, 0.5 * 0.85, epsilon = 1e-6);
+        assert_relative_eq!(t.partial_parents, 0.5 * 0.8 * 0.55, epsilon = 1e-6);
+        // A single-type target does not count the other member's instances.
+        let mut m = r.new_memory();
+        let seen = [see(4, FloorLamp, false, 0.05, 2.0)];
+        let ctx = StepContext::new(Action::MoveAhead, DeskLamp, Bedroom, &seen);
+        assert_relative_eq!(r.step(&mut m, &ctx).partial_target, 0.0);
+    }
+
+    #[test]
     fn parents_are_weighted_by_pr() {
         let r = reward(Payout::NewBest);
         let mut m = r.new_memory();

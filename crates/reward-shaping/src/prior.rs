@@ -9,9 +9,15 @@
 //!   by the number of instances of `t` in those scenes. Types in
 //!   [`DeriveOptions::exclude_parents`] (by default only `Floor`) are never parents. A row need
 //!   not sum to 1: an object in a bowl on a counter has two parents.
+//!
+//!   A group target ([`scene_core::TargetGroup`], e.g. `Lamp` = `DeskLamp` or `FloorLamp`)
+//!   follows the same rule over the instances of all its types taken together: Pr(Lamp | p)
+//!   is the number of desk and floor lamps with a parent of type `p` divided by the number of
+//!   desk and floor lamps (each instance counts once; an instance has one type).
 //! - [`RelationPrior::load_json`] reads a `{room: {target: {parent: p}}}` table such as
 //!   `c2p_prob_ithor_v3_objectgoalnav_abc023b.json`, keeping each row in the file's order
-//!   (the reference breaks ties by that order).
+//!   (the reference breaks ties by that order). A target key may be a type or a group name
+//!   (a row `Lamp` is the group's); parents are types.
 //!
 //! Lookups are dense: [`RelationPrior::probability`] is one indexed load.
 
@@ -19,7 +25,9 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use scene_core::{DataDir, NUM_OBJECT_TYPES, ObjectType, RoomType, Scene, Split, SplitPart};
+use scene_core::{
+    DataDir, NUM_OBJECT_TYPES, NUM_TARGETS, ObjectType, RoomType, Scene, Split, SplitPart, Target,
+};
 use serde::de::{MapAccess, Visitor};
 use serde::{Deserialize, Deserializer, Serialize};
 
@@ -27,6 +35,8 @@ use crate::{Error, Result};
 
 const ROOMS: usize = RoomType::ALL.len();
 const N: usize = NUM_OBJECT_TYPES;
+/// Rows per room: one per target (the types, then the groups).
+const NT: usize = NUM_TARGETS;
 /// Length of a dense row: a power of two at least `N`, so `t & (ROW - 1)` needs no bounds
 /// check.
 pub(crate) const ROW: usize = 128;
@@ -74,7 +84,8 @@ pub struct JsonOptions {
     pub aliases: BTreeMap<String, ObjectType>,
 }
 
-/// Pr(t | p) per room type, with each target's parents in a fixed order.
+/// Pr(t | p) per room type, with each target's parents in a fixed order. A target is a type or
+/// a group of types (see the module docs); parents are types.
 ///
 /// ```
 /// use reward_shaping::RelationPrior;
@@ -89,9 +100,9 @@ pub struct JsonOptions {
 /// ```
 #[derive(Clone, PartialEq)]
 pub struct RelationPrior {
-    /// Parents per `(room, target)`, index `room · N + target`.
+    /// Parents per `(room, target)`, index `room · NT + target` ([`Target::index`]).
     lists: Vec<Vec<(ObjectType, f32)>>,
-    /// Pr per `(room, target, parent)`, index `(room · N + target) · ROW + parent`.
+    /// Pr per `(room, target, parent)`, index `(room · NT + target) · ROW + parent`.
     dense: Vec<f32>,
     /// Where the prior came from.
     description: String,
@@ -113,17 +124,16 @@ impl Default for RelationPrior {
 }
 
 #[inline(always)]
-fn row_index(room: RoomType, target: ObjectType) -> usize {
-    // `as` rather than `index()`: the casts inline across crates in every build.
-    room as usize * N + target as usize
+fn row_index(room: RoomType, target: Target) -> usize {
+    room as usize * NT + target.index()
 }
 
 impl RelationPrior {
     /// The prior with no parents at all.
     pub fn empty() -> Self {
         RelationPrior {
-            lists: vec![Vec::new(); ROOMS * N],
-            dense: vec![0.0; ROOMS * N * ROW],
+            lists: vec![Vec::new(); ROOMS * NT],
+            dense: vec![0.0; ROOMS * NT * ROW],
             description: "empty".to_owned(),
         }
     }
@@ -133,13 +143,13 @@ impl RelationPrior {
     /// # Errors
     /// [`Error::PriorValue`] for a probability that is not a finite number in `[0, 1]`, or a
     /// repeated `(room, target, parent)`.
-    pub fn from_entries(
-        entries: impl IntoIterator<Item = (RoomType, ObjectType, ObjectType, f32)>,
+    pub fn from_entries<T: Into<Target>>(
+        entries: impl IntoIterator<Item = (RoomType, T, ObjectType, f32)>,
     ) -> Result<Self> {
         let mut prior = Self::empty();
         let file = PathBuf::from("<entries>");
         for (room, target, parent, p) in entries {
-            prior.push(&file, room, target, parent, p)?;
+            prior.push(&file, room, target.into(), parent, p)?;
         }
         prior.description = "in-memory entries".to_owned();
         Ok(prior)
@@ -149,7 +159,7 @@ impl RelationPrior {
         &mut self,
         file: &Path,
         room: RoomType,
-        target: ObjectType,
+        target: Target,
         parent: ObjectType,
         p: f32,
     ) -> Result<()> {
@@ -177,20 +187,25 @@ impl RelationPrior {
     /// The parents of `target` in `room` with Pr(target | parent), in the prior's order (file
     /// order for tables, decreasing probability for derived priors).
     #[inline]
-    pub fn parents(&self, room: RoomType, target: ObjectType) -> &[(ObjectType, f32)] {
-        &self.lists[row_index(room, target)]
+    pub fn parents(&self, room: RoomType, target: impl Into<Target>) -> &[(ObjectType, f32)] {
+        &self.lists[row_index(room, target.into())]
     }
 
     /// Pr(target | parent) in `room`; 0 when `parent` is not a parent of `target`.
     #[inline]
-    pub fn probability(&self, room: RoomType, target: ObjectType, parent: ObjectType) -> f32 {
-        self.dense[row_index(room, target) * ROW + parent as usize]
+    pub fn probability(
+        &self,
+        room: RoomType,
+        target: impl Into<Target>,
+        parent: ObjectType,
+    ) -> f32 {
+        self.dense[row_index(room, target.into()) * ROW + parent as usize]
     }
 
     /// Pr(target | p) in `room` for every type `p`, indexed by [`ObjectType::index`] (and
     /// zero-padded to [`ROW`] entries).
     #[inline(always)]
-    pub(crate) fn row(&self, room: RoomType, target: ObjectType) -> &[f32; ROW] {
+    pub(crate) fn row(&self, room: RoomType, target: Target) -> &[f32; ROW] {
         let r = row_index(room, target) * ROW;
         self.dense[r..r + ROW]
             .try_into()
@@ -198,7 +213,7 @@ impl RelationPrior {
     }
 
     /// The largest Pr(target | p) of `target` in `room` (0 without parents).
-    pub fn max_probability(&self, room: RoomType, target: ObjectType) -> f32 {
+    pub fn max_probability(&self, room: RoomType, target: impl Into<Target>) -> f32 {
         self.parents(room, target)
             .iter()
             .map(|(_, p)| *p)
@@ -206,11 +221,11 @@ impl RelationPrior {
     }
 
     /// Every non-empty row: `(room, target, parents)`.
-    pub fn rows(&self) -> impl Iterator<Item = (RoomType, ObjectType, &[(ObjectType, f32)])> {
+    pub fn rows(&self) -> impl Iterator<Item = (RoomType, Target, &[(ObjectType, f32)])> {
         RoomType::ALL.into_iter().flat_map(move |room| {
-            ObjectType::ALL.iter().filter_map(move |t| {
-                let p = self.parents(room, *t);
-                (!p.is_empty()).then_some((room, *t, p))
+            Target::all().filter_map(move |t| {
+                let p = self.parents(room, t);
+                (!p.is_empty()).then_some((room, t, p))
             })
         })
     }
@@ -226,8 +241,14 @@ impl RelationPrior {
         scenes: impl IntoIterator<Item = &'a Scene>,
         opts: &DeriveOptions,
     ) -> Self {
-        let mut totals = vec![0u32; ROOMS * N];
-        let mut with = vec![0u32; ROOMS * N * N];
+        let mut totals = vec![0u32; ROOMS * NT];
+        let mut with = vec![0u32; ROOMS * NT * N];
+        // The rows an instance of each type counts in: its type's, and each group's that holds
+        // the type.
+        let rows_of: Vec<Vec<Target>> = ObjectType::ALL
+            .iter()
+            .map(|t| Target::all().filter(|x| x.contains(*t)).collect())
+            .collect();
         let mut excluded = [false; N];
         for t in &opts.exclude_parents {
             excluded[t.index()] = true;
@@ -236,8 +257,6 @@ impl RelationPrior {
         for scene in scenes {
             count += 1;
             for obj in &scene.objects {
-                let row = row_index(scene.room_type, obj.object_type);
-                totals[row] += 1;
                 // Each parent type counts once per instance, however many of its objects hold
                 // the instance.
                 let mut types = [false; N];
@@ -246,15 +265,19 @@ impl RelationPrior {
                         types[p.object_type.index()] = true;
                     }
                 }
-                for (p, has) in types.iter().enumerate() {
-                    if *has && !excluded[p] {
-                        with[row * N + p] += 1;
+                for target in &rows_of[obj.object_type.index()] {
+                    let row = row_index(scene.room_type, *target);
+                    totals[row] += 1;
+                    for (p, has) in types.iter().enumerate() {
+                        if *has && !excluded[p] {
+                            with[row * N + p] += 1;
+                        }
                     }
                 }
             }
         }
         let mut prior = Self::empty();
-        for row in 0..ROOMS * N {
+        for row in 0..ROOMS * NT {
             if totals[row] == 0 {
                 continue;
             }
@@ -354,6 +377,12 @@ impl RelationPrior {
                 .copied()
                 .or_else(|| ObjectType::from_name(name))
         };
+        // A target may also be a group (`Lamp`); an alias names a type and wins.
+        let resolve_target = |name: &str| {
+            resolve(name)
+                .map(Target::Type)
+                .or_else(|| Target::from_name(name))
+        };
         let unknown =
             |what, room: &str, target: Option<&str>, parent: Option<&str>| Error::UnknownName {
                 file: file.to_owned(),
@@ -373,7 +402,7 @@ impl RelationPrior {
             };
             let mut seen_targets = Vec::new();
             for (target_name, parents) in &targets.0 {
-                let Some(target) = resolve(target_name) else {
+                let Some(target) = resolve_target(target_name) else {
                     if skip {
                         continue;
                     }
@@ -554,13 +583,65 @@ mod tests {
         let bad_room = r#"{"Garage": {"Bread": {"CounterTop": 0.5}}}"#;
         let e = RelationPrior::from_json_str(bad_room, file, &JsonOptions::default()).unwrap_err();
         assert!(matches!(e, Error::UnknownName { what: "room", .. }), "{e}");
-        let bad_target = r#"{"Bedroom": {"Lamp": {"Desk": 0.5}}}"#;
+        let bad_target = r#"{"Bedroom": {"Lantern": {"Desk": 0.5}}}"#;
         let e =
             RelationPrior::from_json_str(bad_target, file, &JsonOptions::default()).unwrap_err();
         assert_eq!(
             e.to_string(),
-            "v1.json: unknown target `Lamp` (room `Bedroom`, target `Lamp`)"
+            "v1.json: unknown target `Lantern` (room `Bedroom`, target `Lantern`)"
         );
+        // A group is a target, never a parent.
+        let bad_parent = r#"{"Bedroom": {"Book": {"Lamp": 0.5}}}"#;
+        let e =
+            RelationPrior::from_json_str(bad_parent, file, &JsonOptions::default()).unwrap_err();
+        assert!(matches!(e, Error::UnknownName { what: "parent", .. }), "{e}");
+    }
+
+    #[test]
+    fn a_table_may_hold_a_group_row() {
+        let lamp = Target::Group(scene_core::TargetGroup::Lamp);
+        let text = r#"{"Bedroom": {"Lamp": {"Desk": 0.6, "SideTable": 0.3}, "DeskLamp": {"Desk": 0.9}}}"#;
+        let p = RelationPrior::from_json_str(text, Path::new("t.json"), &JsonOptions::default())
+            .unwrap();
+        assert_eq!(p.parents(Bedroom, lamp), &[(Desk, 0.6), (SideTable, 0.3)]);
+        assert_relative_eq!(p.probability(Bedroom, lamp, SideTable), 0.3);
+        // The group's row and its members' rows are separate.
+        assert_eq!(p.parents(Bedroom, DeskLamp), &[(Desk, 0.9)]);
+        assert!(p.parents(Bedroom, FloorLamp).is_empty());
+        let rows: Vec<Target> = p.rows().map(|r| r.1).collect();
+        assert_eq!(rows, [Target::Type(DeskLamp), lamp]);
+    }
+
+    #[test]
+    fn a_group_row_counts_the_instances_of_all_its_types() {
+        // Two desk lamps (on a desk; on a side table) and a floor lamp (on the floor only): of
+        // the three lamps, one has a desk and one a side table as parent.
+        let mut scene = data()
+            .load_scene("FloorPlan301".parse().unwrap())
+            .expect("FloorPlan301 loads");
+        let template = scene.objects[0].clone();
+        let mk = |t: ObjectType, parents: Vec<usize>| {
+            let mut o = template.clone();
+            o.object_type = t;
+            o.parents = parents;
+            o
+        };
+        scene.objects = vec![
+            mk(Floor, vec![]),
+            mk(Desk, vec![0]),
+            mk(SideTable, vec![0]),
+            mk(DeskLamp, vec![1]),
+            mk(DeskLamp, vec![2]),
+            mk(FloorLamp, vec![0]),
+        ];
+        let prior = RelationPrior::from_scenes([&scene], &DeriveOptions::default());
+        let lamp = Target::Group(scene_core::TargetGroup::Lamp);
+        assert_relative_eq!(prior.probability(Bedroom, lamp, Desk), 1.0 / 3.0);
+        assert_relative_eq!(prior.probability(Bedroom, lamp, SideTable), 1.0 / 3.0);
+        assert_relative_eq!(prior.probability(Bedroom, DeskLamp, Desk), 0.5);
+        assert!(prior.parents(Bedroom, FloorLamp).is_empty(), "the floor is excluded");
+        // Ties break by type order: Desk before SideTable.
+        assert_eq!(prior.parents(Bedroom, lamp)[0].0, Desk);
     }
 
     #[test]

@@ -4,19 +4,21 @@ use std::fmt;
 use std::str::FromStr;
 
 use scene_core::ObjectType::{self, *};
-use scene_core::RoomType;
+use scene_core::{RoomType, Target, TargetGroup};
 use serde::{Deserialize, Serialize};
 
 use crate::{Error, Result};
 
-/// A named list of target object types per room type.
+/// A named list of targets per room type.
 ///
 /// ```
 /// use reward_shaping::TargetSet;
-/// use scene_core::{ObjectType, RoomType};
-/// assert_eq!(TargetSet::Paper.targets(RoomType::Kitchen)[0], ObjectType::Toaster);
+/// use scene_core::{ObjectType, RoomType, Target, TargetGroup};
+/// assert_eq!(TargetSet::Paper.targets(RoomType::Kitchen)[0], Target::Type(ObjectType::Toaster));
 /// assert_eq!(TargetSet::Paper.len(), 22);
-/// assert_eq!(TargetSet::Savn.unmatched(RoomType::Kitchen), &["CoffeeMaker"]);
+/// // SAVN's bedroom `Lamp` is the group of AI2-THOR 5.0's DeskLamp and FloorLamp.
+/// assert!(TargetSet::Savn.contains(RoomType::Bedroom, TargetGroup::Lamp));
+/// assert!(TargetSet::Savn.contains(RoomType::Kitchen, ObjectType::CoffeeMachine));
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -26,21 +28,72 @@ pub enum TargetSet {
     /// hold 6 + 6 + 5 + 5).
     #[default]
     Paper,
-    /// SAVN's targets (`datasets/constants.py`) as far as they are AI2-THOR 5.0 types:
-    /// `CoffeeMaker` (the type is `CoffeeMachine`) and `Lamp` (5.0 has `DeskLamp` and
-    /// `FloorLamp`) match no object and are left out, see [`TargetSet::unmatched`].
+    /// SAVN's targets (`datasets/constants.py`), in that file's order, mapped to AI2-THOR 5.0:
+    /// v1's `CoffeeMaker` is the type `CoffeeMachine` (a rename), v1's `Lamp` is the group
+    /// [`TargetGroup::Lamp`] (5.0 split it into `DeskLamp` and `FloorLamp`). 21 entries:
+    /// 7 + 6 + 4 + 4, with GarbageCan, Box and Bowl in two rooms.
     Savn,
 }
 
-const PAPER_KITCHEN: &[ObjectType] = &[Toaster, Spatula, Bread, Mug, CoffeeMachine, Apple];
-const PAPER_LIVING: &[ObjectType] = &[Painting, Laptop, Television, RemoteControl, Vase, ArmChair];
-const PAPER_BEDROOM: &[ObjectType] = &[Blinds, DeskLamp, Pillow, AlarmClock, CD];
-const PAPER_BATHROOM: &[ObjectType] = &[Mirror, ToiletPaper, SoapBar, Towel, SprayBottle];
+/// A single-type target, for the lists below.
+const fn ty(t: ObjectType) -> Target {
+    Target::Type(t)
+}
 
-const SAVN_KITCHEN: &[ObjectType] = &[Toaster, Microwave, Fridge, GarbageCan, Box, Bowl];
-const SAVN_LIVING: &[ObjectType] = &[Pillow, Laptop, Television, GarbageCan, Box, Bowl];
-const SAVN_BEDROOM: &[ObjectType] = &[HousePlant, Book, AlarmClock];
-const SAVN_BATHROOM: &[ObjectType] = &[Sink, ToiletPaper, SoapBottle, LightSwitch];
+const PAPER_KITCHEN: &[Target] = &[
+    ty(Toaster),
+    ty(Spatula),
+    ty(Bread),
+    ty(Mug),
+    ty(CoffeeMachine),
+    ty(Apple),
+];
+const PAPER_LIVING: &[Target] = &[
+    ty(Painting),
+    ty(Laptop),
+    ty(Television),
+    ty(RemoteControl),
+    ty(Vase),
+    ty(ArmChair),
+];
+const PAPER_BEDROOM: &[Target] = &[ty(Blinds), ty(DeskLamp), ty(Pillow), ty(AlarmClock), ty(CD)];
+const PAPER_BATHROOM: &[Target] = &[
+    ty(Mirror),
+    ty(ToiletPaper),
+    ty(SoapBar),
+    ty(Towel),
+    ty(SprayBottle),
+];
+
+const SAVN_KITCHEN: &[Target] = &[
+    ty(Toaster),
+    ty(Microwave),
+    ty(Fridge),
+    ty(CoffeeMachine),
+    ty(GarbageCan),
+    ty(Box),
+    ty(Bowl),
+];
+const SAVN_LIVING: &[Target] = &[
+    ty(Pillow),
+    ty(Laptop),
+    ty(Television),
+    ty(GarbageCan),
+    ty(Box),
+    ty(Bowl),
+];
+const SAVN_BEDROOM: &[Target] = &[
+    ty(HousePlant),
+    Target::Group(TargetGroup::Lamp),
+    ty(Book),
+    ty(AlarmClock),
+];
+const SAVN_BATHROOM: &[Target] = &[
+    ty(Sink),
+    ty(ToiletPaper),
+    ty(SoapBottle),
+    ty(LightSwitch),
+];
 
 impl TargetSet {
     /// Every named set.
@@ -54,8 +107,8 @@ impl TargetSet {
         }
     }
 
-    /// The target types of `room`, in the source's order.
-    pub const fn targets(self, room: RoomType) -> &'static [ObjectType] {
+    /// The targets of `room`, in the source's order.
+    pub const fn targets(self, room: RoomType) -> &'static [Target] {
         match (self, room) {
             (TargetSet::Paper, RoomType::Kitchen) => PAPER_KITCHEN,
             (TargetSet::Paper, RoomType::LivingRoom) => PAPER_LIVING,
@@ -68,19 +121,10 @@ impl TargetSet {
         }
     }
 
-    /// Names of the source's list for `room` that are no AI2-THOR 5.0 type, so never match an
-    /// object (and are not in [`TargetSet::targets`]).
-    pub const fn unmatched(self, room: RoomType) -> &'static [&'static str] {
-        match (self, room) {
-            (TargetSet::Savn, RoomType::Kitchen) => &["CoffeeMaker"],
-            (TargetSet::Savn, RoomType::Bedroom) => &["Lamp"],
-            _ => &[],
-        }
-    }
-
-    /// Whether `t` is a target of `room`.
-    pub fn contains(self, room: RoomType, t: ObjectType) -> bool {
-        self.targets(room).contains(&t)
+    /// Whether `t` is a target of `room` (a type is not a target because a group of the
+    /// room holds it: `DeskLamp` is no SAVN target, `Lamp` is).
+    pub fn contains(self, room: RoomType, t: impl Into<Target>) -> bool {
+        self.targets(room).contains(&t.into())
     }
 
     /// Number of (room, target) pairs.
@@ -134,21 +178,55 @@ mod tests {
         assert!(!TargetSet::Paper.is_empty());
     }
 
+    /// SAVN's `datasets/constants.py` lists, as written there (iTHOR v1 names).
+    const SAVN_SOURCE: [(RoomType, &[&str]); 4] = [
+        (
+            RoomType::Kitchen,
+            &[
+                "Toaster",
+                "Microwave",
+                "Fridge",
+                "CoffeeMaker",
+                "GarbageCan",
+                "Box",
+                "Bowl",
+            ],
+        ),
+        (
+            RoomType::LivingRoom,
+            &["Pillow", "Laptop", "Television", "GarbageCan", "Box", "Bowl"],
+        ),
+        (
+            RoomType::Bedroom,
+            &["HousePlant", "Lamp", "Book", "AlarmClock"],
+        ),
+        (
+            RoomType::Bathroom,
+            &["Sink", "ToiletPaper", "SoapBottle", "LightSwitch"],
+        ),
+    ];
+
     #[test]
-    fn savn_targets_leave_out_names_that_are_no_type() {
-        assert_eq!(TargetSet::Savn.len(), 19);
-        for room in RoomType::ALL {
-            for name in TargetSet::Savn.unmatched(room) {
-                assert!(ObjectType::from_name(name).is_none(), "{name}");
+    fn savn_targets_are_the_source_lists_with_no_name_unmatched() {
+        assert_eq!(TargetSet::Savn.len(), 7 + 6 + 4 + 4);
+        for (room, names) in SAVN_SOURCE {
+            let targets = TargetSet::Savn.targets(room);
+            assert_eq!(targets.len(), names.len(), "{room}");
+            for (name, target) in names.iter().zip(targets) {
+                // The one rename of 5.0; every other name is a type or a group of that name.
+                let name = if *name == "CoffeeMaker" { "CoffeeMachine" } else { name };
+                let parsed: Target = name.parse().unwrap_or_else(|e| panic!("{room}: {e}"));
+                assert_eq!(parsed, *target, "{room}");
             }
-            assert!(TargetSet::Paper.unmatched(room).is_empty());
         }
-        // SAVN's lists hold 7 + 6 + 4 + 4 entries (GarbageCan, Box and Bowl in two rooms).
-        let per_room: usize = RoomType::ALL
-            .iter()
-            .map(|r| TargetSet::Savn.targets(*r).len() + TargetSet::Savn.unmatched(*r).len())
-            .sum();
-        assert_eq!(per_room, 7 + 6 + 4 + 4);
+        let lamp = Target::Group(TargetGroup::Lamp);
+        assert!(TargetSet::Savn.contains(RoomType::Bedroom, lamp));
+        assert!(!TargetSet::Savn.contains(RoomType::Bedroom, DeskLamp));
+        assert!(TargetSet::Savn.contains(RoomType::Kitchen, CoffeeMachine));
+        // The paper's targets are single types.
+        for room in RoomType::ALL {
+            assert!(TargetSet::Paper.targets(room).iter().all(|t| t.single().is_some()));
+        }
     }
 
     #[test]

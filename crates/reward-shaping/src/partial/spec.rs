@@ -2,7 +2,7 @@
 
 use std::sync::Arc;
 
-use scene_core::{ObjectType, RoomType};
+use scene_core::{NUM_TARGETS, RoomType, Target};
 
 use super::measure::{EVERY_STEP, FIRST_SIGHT, INCREMENT, NEW_BEST, pay};
 use super::memory::Slot;
@@ -25,33 +25,46 @@ pub(crate) struct PartialSpec {
     pub(crate) sighting: SightingRule,
     /// Pay only objects whose mean box depth is at most this (metres).
     pub(crate) max_distance: Option<f32>,
-    /// `(room, target, type)` → the weight of a sighting of `type`: 1 for the target (if
-    /// counted), Pr(target | type) for a parent (if counted), else 0; see [`weight_table`].
+    /// `(room, target, type)` → the weight of a sighting of `type`: 1 for an instance of the
+    /// target (any type of a group; if counted), Pr(target | type) for a parent (if counted),
+    /// else 0; see [`weight_table`].
     pub(crate) weights: Arc<[f32]>,
 }
 
-/// The dense weight table of a [`PartialSpec`]: per `(room, target)` a row of [`ROW`] weights,
-/// so the per-sighting test is one load.
+/// The dense weight table of a [`PartialSpec`]: per `(room, target)` (index
+/// `room · NUM_TARGETS + target.index()`) a row of [`ROW`] weights, so the per-sighting test is
+/// one load.
 pub(crate) fn weight_table(prior: &RelationPrior, target: bool, parents: bool) -> Arc<[f32]> {
-    let n = scene_core::NUM_OBJECT_TYPES;
-    let mut w = vec![0.0f32; RoomType::ALL.len() * n * ROW];
+    let mut w = vec![0.0f32; RoomType::ALL.len() * NUM_TARGETS * ROW];
     for room in RoomType::ALL {
-        for t in ObjectType::ALL {
-            let base = (room as usize * n + *t as usize) * ROW;
+        for t in Target::all() {
+            let base = (room as usize * NUM_TARGETS + t.index()) * ROW;
             if parents {
-                w[base..base + ROW].copy_from_slice(prior.row(room, *t));
+                w[base..base + ROW].copy_from_slice(prior.row(room, t));
             }
-            w[base + *t as usize] = if target { 1.0 } else { 0.0 };
+            for member in t.types() {
+                w[base + member.index()] = if target { 1.0 } else { 0.0 };
+            }
         }
     }
     w.into()
+}
+
+/// The types of `target` as a bit mask over [`scene_core::ObjectType::index`].
+#[inline(always)]
+fn type_mask(target: Target) -> u128 {
+    target
+        .types()
+        .iter()
+        .fold(0, |m, t| m | (1u128 << (t.index() & (ROW - 1))))
 }
 
 /// The per-step constants of a [`PartialSpec`].
 #[derive(Clone, Copy)]
 struct Frame<'a> {
     row: &'a [f32; ROW],
-    target: usize,
+    /// The target's types (bit per type index).
+    target: u128,
     need_visible: bool,
     max_distance: f32,
 }
@@ -67,7 +80,7 @@ impl Frame<'_> {
         if w <= 0.0 {
             return None;
         }
-        let is_target = t == self.target;
+        let is_target = (self.target >> (t & (ROW - 1))) & 1 == 1;
         let q = M::quantity(s);
         // Unknown depths (NaN, or perception's 0) fail the distance test when a threshold is
         // set.
@@ -122,12 +135,12 @@ impl PartialSpec {
 
     #[inline(always)]
     fn frame<'a>(&'a self, ctx: &StepContext<'_>) -> Frame<'a> {
-        let base = (ctx.room as usize * scene_core::NUM_OBJECT_TYPES + ctx.target as usize) * ROW;
+        let base = (ctx.room as usize * NUM_TARGETS + ctx.target.index()) * ROW;
         Frame {
             row: self.weights[base..base + ROW]
                 .try_into()
                 .expect("the weight table holds whole rows"),
-            target: ctx.target as usize,
+            target: type_mask(ctx.target),
             need_visible: self.sighting == SightingRule::Visible,
             max_distance: self.max_distance.unwrap_or(f32::INFINITY),
         }

@@ -1,6 +1,6 @@
 //! `dense-bbox` and `dense-depth`: the reference code's dense partial rewards.
 
-use scene_core::ObjectType;
+use scene_core::Target;
 
 use super::{Candidate, Outcome, ReferenceMemory, ReferenceReward};
 use crate::partial::MAX_OBJECT_INDEX;
@@ -15,7 +15,7 @@ impl ReferenceReward {
         ctx: &StepContext<'_>,
         fresh: bool,
     ) -> Outcome {
-        let area = |t: ObjectType| {
+        let area = |t: Target| {
             first_of_type(ctx.sightings, t)
                 .map(|s| s.box_area)
                 .filter(|a| a.is_finite() && *a > 0.0)
@@ -44,7 +44,7 @@ impl ReferenceReward {
             if !fresh && slot.seen {
                 continue;
             }
-            let a = area(s.object_type);
+            let a = area(s.object_type.into());
             let max = if fresh { 0.0 } else { slot.max_area };
             if a > max {
                 let slot = mem.slot_mut(s.object);
@@ -84,7 +84,7 @@ impl ReferenceReward {
         ctx: &StepContext<'_>,
         fresh: bool,
     ) -> Outcome {
-        let depth = |t: ObjectType| {
+        let depth = |t: Target| {
             first_of_type(ctx.sightings, t)
                 .filter(|s| s.box_area > 0.0)
                 .map(|s| s.mean_box_depth)
@@ -118,7 +118,7 @@ impl ReferenceReward {
             if !fresh && slot.seen {
                 continue;
             }
-            let d = depth(s.object_type);
+            let d = depth(s.object_type.into());
             let min = if fresh { f32::INFINITY } else { slot.min_depth };
             if d < min {
                 let c = Candidate {
@@ -156,8 +156,9 @@ fn ref_depth_factor(d: f32) -> f32 {
     (1.0 - 0.15 * (d - 1.0)).max(0.0)
 }
 
-/// The first sighting of type `t` (AI2-THOR's `objects_bb` has one box list per type).
+/// The first sighting of an instance of `t` (AI2-THOR's `objects_bb` has one box list per
+/// type; a group target's list is that of all its types, in object order).
 #[inline]
-fn first_of_type(sightings: &[Sighting], t: ObjectType) -> Option<&Sighting> {
-    sightings.iter().find(|s| s.object_type == t)
+fn first_of_type(sightings: &[Sighting], t: Target) -> Option<&Sighting> {
+    sightings.iter().find(|s| t.contains(s.object_type))
 }

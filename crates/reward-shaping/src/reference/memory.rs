@@ -1,6 +1,6 @@
 //! What the reference code remembers: the visited list, the seen list and the per-object tables.
 
-use scene_core::ObjectType;
+use scene_core::Target;
 
 use crate::VisitedStates;
 
@@ -31,7 +31,7 @@ impl RefSlot {
 /// The target's entry (`target_ids[0]`).
 #[derive(Debug, Clone, Copy)]
 pub(super) struct TargetSlot {
-    pub(super) target: Option<ObjectType>,
+    pub(super) target: Option<Target>,
     pub(super) a0: Option<f32>,
     pub(super) max_area: f32,
     pub(super) min_depth: f32,

@@ -47,7 +47,7 @@
 
 use std::sync::Arc;
 
-use scene_core::{NUM_OBJECT_TYPES, ObjectType, RoomType};
+use scene_core::{NUM_OBJECT_TYPES, NUM_TARGETS, ObjectType, RoomType, Target};
 use serde::{Deserialize, Serialize};
 
 use crate::prior::ROW;
@@ -269,11 +269,11 @@ impl ReferenceReward {
                     .fold(0u128, |m, o| m | (1u128 << o.index()))
             })
             .collect();
-        let mut rows = Vec::with_capacity(RoomType::ALL.len() * N);
+        let mut rows = Vec::with_capacity(RoomType::ALL.len() * NUM_TARGETS);
         let mut matches = Vec::new();
         for room in RoomType::ALL {
-            for t in ObjectType::ALL {
-                let parents = prior.parents(room, *t);
+            for t in Target::all() {
+                let parents = prior.parents(room, t);
                 if parents.is_empty() {
                     rows.push(u32::MAX);
                     continue;
@@ -317,7 +317,7 @@ impl ReferenceReward {
     /// The match table of the step's `(room, target)`, if the target has parents.
     #[inline]
     fn match_row(&self, ctx: &StepContext<'_>) -> Option<&[Match; ROW]> {
-        let r = self.rows[ctx.room as usize * N + ctx.target as usize];
+        let r = self.rows[ctx.room as usize * NUM_TARGETS + ctx.target.index()];
         if r == u32::MAX {
             return None;
         }

@@ -48,17 +48,17 @@ fn at(x: i32) -> StateKey {
 struct Script<'a> {
     r: &'a ReferenceReward,
     m: ReferenceMemory,
-    target: ObjectType,
+    target: Target,
     room: RoomType,
     scene: u32,
 }
 
 impl<'a> Script<'a> {
-    fn new(r: &'a ReferenceReward, target: ObjectType, room: RoomType) -> Self {
+    fn new(r: &'a ReferenceReward, target: impl Into<Target>, room: RoomType) -> Self {
         Script {
             r,
             m: r.new_memory(),
-            target,
+            target: target.into(),
             room,
             scene: 1,
         }
@@ -298,6 +298,27 @@ fn dense_depth_by_hand() {
     s.total(MoveAhead, 0, &[see(1, Toaster, true, 0.01, 1.0)]);
     let t = s.step(Done, 0, &[see(1, Toaster, true, 0.01, 1.0)], true);
     assert_relative_eq!(t.total(), 10.0);
+}
+
+#[test]
+fn dense_depth_of_a_group_target_is_its_first_instance_of_any_type() {
+    let r = dense(ReferenceVariant::DenseDepth);
+    let mut s = Script::new(&r, scene_core::TargetGroup::Lamp, Bedroom);
+    s.total(MoveAhead, 0, &[]);
+    // The first box of the target's list (object order): the desk lamp at 4 m, 5 · 0.55.
+    let lamps = [
+        see(2, DeskLamp, false, 0.01, 4.0),
+        see(3, FloorLamp, false, 0.01, 3.0),
+    ];
+    assert_relative_eq!(s.total(RotateLeft, 0, &lamps), 2.75, epsilon = 1e-5);
+    // A floor lamp alone at 2 m is nearer: 5 · 0.85.
+    let floor_lamp = [see(3, FloorLamp, false, 0.01, 2.0)];
+    assert_relative_eq!(s.total(RotateLeft, 0, &floor_lamp), 4.25, epsilon = 1e-5);
+    // No member in frame: nothing (the group has no parents in this prior).
+    assert_relative_eq!(
+        s.total(RotateLeft, 0, &[see(4, Floor, true, 0.5, 1.0)]),
+        -0.01
+    );
 }
 
 #[test]
