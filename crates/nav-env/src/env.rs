@@ -1,5 +1,6 @@
 //! The navigation environment: the grid world of scene-core, the observations of perception's
-//! prepared scenes, the task (find a target type, success = Done while an instance is visible)
+//! prepared scenes, the task (find a target, success = Done while an instance of one of its
+//! types is visible)
 //! and the reward of reward-shaping.
 //!
 //! Stepping is a table lookup (next state), a slice lookup (observation) and a reward
@@ -12,7 +13,7 @@ use reward_shaping::{
 };
 use std::sync::Arc;
 
-use scene_core::{Action, AgentState, Distances, ObjectType, RoomType, StateId};
+use scene_core::{Action, AgentState, Distances, ObjectType, RoomType, StateId, Target};
 
 use crate::metrics::{EpisodeResult, Trajectory, TrajectoryStep};
 use crate::scenes::{GoalPaths, SceneSet};
@@ -69,7 +70,7 @@ pub struct NavEnv {
     room: RoomType,
     scene_number: u32,
     state: StateId,
-    target: ObjectType,
+    target: Target,
     steps: u32,
     max_steps: u32,
     done: bool,
@@ -104,7 +105,7 @@ impl NavEnv {
             room: set.tasks[0].room(),
             scene_number: set.tasks[0].id.number(),
             state: StateId(0),
-            target: ObjectType::Floor,
+            target: Target::Type(ObjectType::Floor),
             steps: 0,
             max_steps: 0,
             done: true,
@@ -143,7 +144,8 @@ impl NavEnv {
     }
 
     /// Starts an episode in scene `scene` (index into the set) at `start`, looking for
-    /// `target`, ending after `max_steps` actions at most.
+    /// `target` (a type, an object type's `into()`, or a group), ending after `max_steps` actions
+    /// at most.
     ///
     /// # Panics
     /// When `start` is not a state of the scene (validate episode files first with
@@ -154,9 +156,10 @@ impl NavEnv {
         reward: &AnyReward,
         scene: usize,
         start: AgentState,
-        target: ObjectType,
+        target: impl Into<Target>,
         max_steps: u32,
     ) {
+        let target = target.into();
         let task = &set.tasks[scene];
         self.scene = scene;
         self.room = task.room();
@@ -207,7 +210,7 @@ impl NavEnv {
     }
 
     /// The episode's target.
-    pub fn target(&self) -> ObjectType {
+    pub fn target(&self) -> Target {
         self.target
     }
 
@@ -242,7 +245,11 @@ impl NavEnv {
         self.steps += 1;
         let mut moved = 0.0;
         let success = if action == Action::Done {
-            prepared.type_visible(self.state, self.target)
+            // Any instance of any of the target's types.
+            self.target
+                .types()
+                .iter()
+                .any(|t| prepared.type_visible(self.state, *t))
         } else {
             let next = graph.next(self.state, action);
             if next != self.state && action == Action::MoveAhead {
@@ -385,7 +392,7 @@ fn paying_sightings(
 /// partial reward.
 fn partial_candidates(
     sightings: &[Sighting],
-    target: ObjectType,
+    target: Target,
     terms: &RewardTerms,
     seen_visible: &mut Vec<u16>,
     seen_frame: &mut Vec<u16>,
@@ -395,7 +402,7 @@ fn partial_candidates(
     let mut objects = Vec::new();
     if pays_target || pays_parents {
         let wanted = |s: &&Sighting| {
-            if s.object_type == target {
+            if target.contains(s.object_type) {
                 pays_target
             } else {
                 pays_parents
@@ -574,7 +581,7 @@ mod tests {
         let (mut vis, mut frame) = (Vec::new(), Vec::new());
         // Nothing paid: no candidates, but the sightings are remembered.
         let seen = [sight(1, ObjectType::Cabinet, true), sight(2, t, true)];
-        assert!(partial_candidates(&seen, t, &RewardTerms::ZERO, &mut vis, &mut frame).is_empty());
+        assert!(partial_candidates(&seen, t.into(), &RewardTerms::ZERO, &mut vis, &mut frame).is_empty());
         let now = [
             sight(1, ObjectType::Cabinet, true),
             sight(3, ObjectType::CounterTop, true),
@@ -582,7 +589,7 @@ mod tests {
             sight(2, t, true),
         ];
         assert_eq!(
-            partial_candidates(&now, t, &parents, &mut vis, &mut frame),
+            partial_candidates(&now, t.into(), &parents, &mut vis, &mut frame),
             vec![3]
         );
         // Nothing newly visible: the newly in-frame ones, else every visible one.
@@ -590,13 +597,13 @@ mod tests {
             sight(4, ObjectType::Sink, true),
             sight(5, ObjectType::Pan, false),
         ];
-        let _ = partial_candidates(&later, t, &RewardTerms::ZERO, &mut vis, &mut frame);
+        let _ = partial_candidates(&later, t.into(), &RewardTerms::ZERO, &mut vis, &mut frame);
         let again = [
             sight(1, ObjectType::Cabinet, true),
             sight(6, ObjectType::Pot, false),
         ];
         assert_eq!(
-            partial_candidates(&again, t, &parents, &mut vis, &mut frame),
+            partial_candidates(&again, t.into(), &parents, &mut vis, &mut frame),
             vec![6]
         );
         let target = RewardTerms {
@@ -604,9 +611,150 @@ mod tests {
             ..RewardTerms::ZERO
         };
         assert_eq!(
-            partial_candidates(&now, t, &target, &mut vis, &mut frame),
+            partial_candidates(&now, t.into(), &target, &mut vis, &mut frame),
             vec![2]
         );
+    }
+
+    /// A hand-made bedroom (named FloorPlan301): a 10 m room with a desk lamp 1.2 m north of the
+    /// grid's centre and a floor lamp 1.2 m south of it, grid points within 0.5 m of the
+    /// centre, prepared at 16 px.
+    fn lamp_room() -> SceneSet {
+        use nalgebra::{Point3, Vector3};
+        use perception::vocab::Vocabulary;
+        use perception::{PerceptionConfig, PreparedScene};
+        use scene_core::{Aabb, Grid, GridPoint, Scene, SceneObject};
+        let object = |id: &str, t: ObjectType, c: (f32, f32, f32), s: (f32, f32, f32)| {
+            let aabb = Aabb::new(Point3::new(c.0, c.1, c.2), Vector3::new(s.0, s.1, s.2));
+            SceneObject {
+                id: id.into(),
+                object_type: t,
+                asset_id: None,
+                position: aabb.center,
+                rotation: Vector3::zeros(),
+                aabb,
+                obb: None,
+                parents: Vec::new(),
+                receptacle: false,
+                pickupable: false,
+                sim_visible: None,
+                sim_distance: None,
+            }
+        };
+        let objects = vec![
+            object(
+                "Floor|0",
+                ObjectType::Floor,
+                (0.0, -0.05, 0.0),
+                (10.0, 0.1, 10.0),
+            ),
+            object(
+                "DeskLamp|1",
+                ObjectType::DeskLamp,
+                (0.0, 1.0, 1.2),
+                (0.4, 0.6, 0.4),
+            ),
+            object(
+                "FloorLamp|2",
+                ObjectType::FloorLamp,
+                (0.0, 1.0, -1.2),
+                (0.4, 0.6, 0.4),
+            ),
+        ];
+        let points = (-2..=2)
+            .flat_map(|x| (-2..=2).map(move |z| GridPoint { x, z }))
+            .collect();
+        let id: scene_core::SceneId = "FloorPlan301".parse().unwrap();
+        let scene = Scene {
+            name: id.to_string(),
+            id: Some(id),
+            room_type: id.room_type(),
+            objects,
+            floor: 0,
+            grid: Grid::new(0.25, points).unwrap(),
+        };
+        let vocab = Vocabulary::from_names(["DeskLamp", "FloorLamp"]).unwrap();
+        let cfg = PerceptionConfig::with_resolution(16);
+        let p = PreparedScene::build(&scene, &vocab, &cfg).unwrap();
+        SceneSet::new(vec![Arc::new(p)]).unwrap()
+    }
+
+    #[test]
+    fn a_lamp_episode_succeeds_on_a_floor_lamp_and_its_path_is_the_nearer_lamps() {
+        use scene_core::TargetGroup;
+        let w = lamp_room();
+        let r = binary();
+        let lamp = Target::Group(TargetGroup::Lamp);
+        let p = w.scene(0);
+        let g = p.graph();
+        let (desk, floor) = (ObjectType::DeskLamp, ObjectType::FloorLamp);
+        // Optimal lengths: the nearer of the two types, from every state.
+        let (dl, dd, df) = (
+            w.goal_paths(0, lamp),
+            w.goal_paths(0, desk),
+            w.goal_paths(0, floor),
+        );
+        let mut nearer = [false; 2];
+        for i in 0..g.len() {
+            let s = StateId(i as u32);
+            let (a, b) = (dd.actions.episode_len(s), df.actions.episode_len(s));
+            let want = match (a, b) {
+                (Some(a), Some(b)) => Some(a.min(b)),
+                (a, b) => a.or(b),
+            };
+            assert_eq!(dl.actions.episode_len(s), want, "state {i}");
+            if let (Some(a), Some(b)) = (a, b) {
+                nearer[usize::from(b < a)] = true;
+            }
+            let m = dl.metres[g.point_of(s)];
+            let want_m = dd.metres[g.point_of(s)].min(df.metres[g.point_of(s)]);
+            assert!((m - want_m).abs() < 1e-5 || (m == want_m), "state {i}: {m} {want_m}");
+        }
+        assert_eq!(nearer, [true, true], "each lamp is the nearer one somewhere");
+        // A state that sees the floor lamp and not the desk lamp: Done succeeds for Lamp and
+        // FloorLamp, fails for DeskLamp.
+        let only_floor = (0..g.len())
+            .map(|i| StateId(i as u32))
+            .find(|s| p.type_visible(*s, floor) && !p.type_visible(*s, desk))
+            .expect("the floor lamp is seen alone from some state");
+        for (target, success) in [(lamp, true), (floor.into(), true), (desk.into(), false)] {
+            let mut env = NavEnv::new(&w, &r);
+            env.reset(&w, &r, 0, g.state(only_floor), target, 10);
+            assert_eq!(env.target(), target);
+            let out = env.step(&w, &r, Action::Done);
+            assert!(out.done);
+            assert_eq!(out.success, success, "{target}");
+            let result = env.result(&w);
+            assert_eq!(result.target, target);
+            assert_eq!(result.success, success);
+        }
+        // Following the BFS path to the nearest lamp from a state that sees neither succeeds
+        // in the optimal number of actions.
+        let start = (0..g.len())
+            .map(|i| StateId(i as u32))
+            .filter(|s| dl.actions.actions(*s).is_some_and(|a| a > 0))
+            .max_by_key(|s| dl.actions.actions(*s))
+            .unwrap();
+        let mut env = NavEnv::new(&w, &r);
+        env.reset(&w, &r, 0, g.state(start), lamp, 50);
+        let mut state = start;
+        while dl.actions.actions(state) != Some(0) {
+            let next = Action::ALL
+                .iter()
+                .copied()
+                .filter(|a| *a != Action::Done)
+                .find(|a| {
+                    let n = g.next(state, *a);
+                    dl.actions.actions(n) < dl.actions.actions(state)
+                        && dl.actions.actions(n).is_some()
+                })
+                .expect("a step down the BFS");
+            env.step(&w, &r, next);
+            state = env.state();
+        }
+        assert!(env.step(&w, &r, Action::Done).success);
+        let result = env.result(&w);
+        assert_eq!(Some(result.length), result.optimal);
     }
 
     #[test]
@@ -615,7 +763,7 @@ mod tests {
         let good = crate::episodes::Episode {
             scene: "FloorPlan1".parse().unwrap(),
             start: crate::episodes::StartPose::of(&w.tasks()[0].graph.state(StateId(0))),
-            target: ObjectType::Apple,
+            target: ObjectType::Apple.into(),
         };
         assert!(w.check(std::slice::from_ref(&good)).is_ok());
         let mut far = good.clone();

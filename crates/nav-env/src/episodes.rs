@@ -15,7 +15,8 @@
 //! ```
 //!
 //! `start.x` and `start.z` are metres on the 0.25 m grid, `rotation` a multiple of 45°,
-//! `horizon` one of the configured horizons; `target` an AI2-THOR object type. A bare JSON list
+//! `horizon` one of the configured horizons; `target` an AI2-THOR object type or a target
+//! group's name (`Lamp`: any `DeskLamp` or `FloorLamp`, see [`scene_core::Target`]). A bare JSON list
 //! of episodes is accepted too, so a user can write one by hand.
 
 use std::collections::BTreeMap;
@@ -26,7 +27,7 @@ use rand::{Rng, RngExt, SeedableRng, seq::SliceRandom};
 use rand_chacha::ChaCha8Rng;
 use scene_core::{
     AgentState, Distances, ObjectType, RoomType, Rotation, SceneId, Split, SplitPart, StateGraph,
-    StateId,
+    StateId, Target, TargetGroup,
 };
 use serde::{Deserialize, Serialize};
 
@@ -84,15 +85,15 @@ impl StartPose {
     }
 }
 
-/// One navigation episode: a scene, a start state and a target type.
+/// One navigation episode: a scene, a start state and a target.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Episode {
     /// The scene.
     pub scene: SceneId,
     /// Start pose.
     pub start: StartPose,
-    /// Target object type.
-    pub target: ObjectType,
+    /// The target: one object type, or a group of types (any instance of any of them).
+    pub target: Target,
 }
 
 /// A stored set of episodes with its provenance.
@@ -168,7 +169,8 @@ impl EpisodeSet {
 }
 
 /// What the task needs of one scene: its state graph and, for every object that is visible
-/// from at least one state, the states where it is.
+/// from at least one state, the states where it is; goals per target (a group's goal states
+/// are the union of its types').
 #[derive(Debug, Clone)]
 pub struct SceneTask {
     /// The scene.
@@ -177,7 +179,7 @@ pub struct SceneTask {
     pub graph: Arc<StateGraph>,
     /// One entry per object instance visible from somewhere: (object index, type).
     pub visible_instances: Vec<(u32, ObjectType)>,
-    goals: BTreeMap<ObjectType, Vec<StateId>>,
+    goals: BTreeMap<Target, Vec<StateId>>,
 }
 
 impl SceneTask {
@@ -188,14 +190,20 @@ impl SceneTask {
         graph: Arc<StateGraph>,
         visibility: impl IntoIterator<Item = (u32, ObjectType, Vec<StateId>)>,
     ) -> SceneTask {
-        let mut goals: BTreeMap<ObjectType, Vec<StateId>> = BTreeMap::new();
+        let mut goals: BTreeMap<Target, Vec<StateId>> = BTreeMap::new();
         let mut visible_instances = Vec::new();
         for (object, t, states) in visibility {
             if states.is_empty() {
                 continue;
             }
             visible_instances.push((object, t));
-            goals.entry(t).or_default().extend(states);
+            for g in TargetGroup::ALL.iter().filter(|g| g.types().contains(&t)) {
+                goals
+                    .entry(Target::Group(*g))
+                    .or_default()
+                    .extend(states.iter().copied());
+            }
+            goals.entry(Target::Type(t)).or_default().extend(states);
         }
         for v in goals.values_mut() {
             v.sort_unstable();
@@ -215,34 +223,36 @@ impl SceneTask {
         self.id.room_type()
     }
 
-    /// States where some instance of `target` is visible (empty when none is).
-    pub fn goal_states(&self, target: ObjectType) -> &[StateId] {
-        self.goals.get(&target).map_or(&[], Vec::as_slice)
+    /// States where some instance of `target` (of any of its types) is visible, sorted (empty
+    /// when none is).
+    pub fn goal_states(&self, target: impl Into<Target>) -> &[StateId] {
+        self.goals.get(&target.into()).map_or(&[], Vec::as_slice)
     }
 
-    /// Shortest paths from every state to the goal states of `target`.
-    pub fn distances(&self, target: ObjectType) -> Distances {
+    /// Shortest paths from every state to the goal states of `target`: to the nearest state
+    /// that sees an instance of any of its types.
+    pub fn distances(&self, target: impl Into<Target>) -> Distances {
         self.graph
             .distances_to(self.goal_states(target).iter().copied())
     }
 
-    /// Whether some instance of `target` is visible from some state.
-    pub fn has_target(&self, target: ObjectType) -> bool {
-        self.goals.contains_key(&target)
+    /// Whether some instance of `target` (of any of its types) is visible from some state.
+    pub fn has_target(&self, target: impl Into<Target>) -> bool {
+        self.goals.contains_key(&target.into())
     }
 }
 
-/// Target types per room type.
+/// Targets per room type.
 pub trait Targets {
-    /// The target types of `room`.
-    fn targets(&self, room: RoomType) -> &[ObjectType];
+    /// The targets of `room`.
+    fn targets(&self, room: RoomType) -> &[Target];
 }
 
 impl<F> Targets for F
 where
-    F: Fn(RoomType) -> &'static [ObjectType],
+    F: Fn(RoomType) -> &'static [Target],
 {
-    fn targets(&self, room: RoomType) -> &[ObjectType] {
+    fn targets(&self, room: RoomType) -> &[Target] {
         self(room)
     }
 }
@@ -251,8 +261,9 @@ where
 ///
 /// Room types are shuffled once (seeded) and then cycled; the scene is uniform over the room's
 /// scenes; the start is uniform over (point, rotation) at the first horizon (0° by default);
-/// the target is drawn uniformly over the object *instances* of the room's target types that
-/// are visible from somewhere, so types are weighted by their instance count.
+/// the target is drawn uniformly over the object *instances* of the room's targets that are
+/// visible from somewhere, so targets are weighted by their instance count (a group's by the
+/// instances of all its types).
 #[derive(Debug, Clone)]
 pub struct TrainSampler {
     rooms: Vec<RoomType>,
@@ -295,18 +306,17 @@ impl TrainSampler {
         &mut self,
         tasks: &[SceneTask],
         targets: &dyn Targets,
-    ) -> (usize, AgentState, ObjectType) {
+    ) -> (usize, AgentState, Target) {
         let room = self.rooms[self.next_room % self.rooms.len()];
         self.next_room += 1;
         let scenes = &self.by_room[&room];
         let ti = scenes[self.rng.random_range(0..scenes.len())];
         let task = &tasks[ti];
         let wanted = targets.targets(room);
-        let candidates: Vec<ObjectType> = task
+        let candidates: Vec<Target> = task
             .visible_instances
             .iter()
-            .map(|(_, t)| *t)
-            .filter(|t| wanted.contains(t))
+            .flat_map(|(_, t)| wanted.iter().copied().filter(|w| w.contains(*t)))
             .collect();
         debug_assert!(
             !candidates.is_empty(),
@@ -336,7 +346,7 @@ const START_DRAWS: usize = 10_000;
 /// reachable part does not connect to any state that sees the target).
 fn reachable_start(
     task: &SceneTask,
-    target: ObjectType,
+    target: Target,
     d: &Distances,
     draws: usize,
     rng: &mut impl Rng,
@@ -357,7 +367,8 @@ fn reachable_start(
 
 /// Generates a fixed evaluation set: `per_room` episodes for each room type, spread
 /// round-robin over the part's scenes; per episode a target drawn uniformly among the room's
-/// target types present (visible from somewhere) in the scene, and a start uniform over
+/// targets present (an instance of one of its types visible from somewhere) in the scene, and
+/// a start uniform over
 /// (point, rotation) at the first horizon from which the target is reachable.
 ///
 /// Unlike the reference's generator, starts from which no goal state is reachable are redrawn,
@@ -393,10 +404,10 @@ pub fn generate(
             }
             continue;
         }
-        let mut distances: BTreeMap<(SceneId, ObjectType), Distances> = BTreeMap::new();
+        let mut distances: BTreeMap<(SceneId, Target), Distances> = BTreeMap::new();
         for i in 0..per_room {
             let task = usable[i % usable.len()];
-            let present: Vec<ObjectType> = targets
+            let present: Vec<Target> = targets
                 .targets(room)
                 .iter()
                 .copied()
@@ -449,12 +460,13 @@ mod tests {
         SceneTask::new(SceneId::new(n).unwrap(), graph, vis)
     }
 
-    fn targets(room: RoomType) -> &'static [ObjectType] {
+    fn targets(room: RoomType) -> &'static [Target] {
+        use ObjectType::*;
         match room {
-            RoomType::Kitchen => &[ObjectType::Toaster, ObjectType::Apple],
-            RoomType::LivingRoom => &[ObjectType::Laptop],
-            RoomType::Bedroom => &[ObjectType::Pillow],
-            RoomType::Bathroom => &[ObjectType::Towel],
+            RoomType::Kitchen => &[Target::Type(Toaster), Target::Type(Apple)],
+            RoomType::LivingRoom => &[Target::Type(Laptop)],
+            RoomType::Bedroom => &[Target::Type(Pillow)],
+            RoomType::Bathroom => &[Target::Type(Towel)],
         }
     }
 
@@ -479,7 +491,7 @@ mod tests {
             let (ti, start, target) = s.sample(&tasks, &targets);
             rooms.push(tasks[ti].room());
             assert_eq!(start.horizon, 0);
-            if target == ObjectType::Apple {
+            if target == Target::Type(ObjectType::Apple) {
                 apples += 1;
             }
         }
@@ -514,11 +526,11 @@ mod tests {
         let d = t.distances(ObjectType::Toaster);
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         for _ in 0..50 {
-            let s = reachable_start(&t, ObjectType::Toaster, &d, 64, &mut rng).unwrap();
+            let s = reachable_start(&t, ObjectType::Toaster.into(), &d, 64, &mut rng).unwrap();
             let id = t.graph.id(&s).unwrap();
             assert!(d.actions(id).is_some(), "{s:?} cannot reach the toaster");
         }
-        let e = reachable_start(&t, ObjectType::Toaster, &d, 0, &mut rng)
+        let e = reachable_start(&t, ObjectType::Toaster.into(), &d, 0, &mut rng)
             .unwrap_err()
             .to_string();
         assert!(e.contains("FloorPlan1") && e.contains("Toaster"), "{e}");
@@ -567,6 +579,91 @@ mod tests {
             generate(&tasks, &targets, Split::Paper, SplitPart::Test, 10, 10).unwrap(),
             set
         );
+    }
+
+    /// SAVN-style bedrooms: the target `Lamp` stands for desk and floor lamps.
+    fn lamp_targets(room: RoomType) -> &'static [Target] {
+        match room {
+            RoomType::Bedroom => &[
+                Target::Group(TargetGroup::Lamp),
+                Target::Type(ObjectType::Book),
+            ],
+            _ => &[],
+        }
+    }
+
+    #[test]
+    fn a_group_target_is_present_reached_and_drawn_through_any_of_its_types() {
+        let lamp = Target::Group(TargetGroup::Lamp);
+        // A desk lamp seen from point 0, a floor lamp from point 15 (the far corner), a book
+        // from point 5.
+        let t = task(
+            301,
+            &[
+                (ObjectType::DeskLamp, 0),
+                (ObjectType::FloorLamp, 15),
+                (ObjectType::Book, 5),
+            ],
+        );
+        assert!(t.has_target(lamp) && t.has_target(ObjectType::FloorLamp));
+        let mut union: Vec<StateId> = t
+            .goal_states(ObjectType::DeskLamp)
+            .iter()
+            .chain(t.goal_states(ObjectType::FloorLamp))
+            .copied()
+            .collect();
+        union.sort_unstable();
+        assert_eq!(t.goal_states(lamp), union.as_slice());
+        // The shortest path goes to the nearer lamp, whichever type it is.
+        let (dl, desk, floor) = (
+            t.distances(lamp),
+            t.distances(ObjectType::DeskLamp),
+            t.distances(ObjectType::FloorLamp),
+        );
+        let mut both_nearer = [false; 2];
+        for i in 0..t.graph.len() {
+            let s = StateId(i as u32);
+            let (a, b) = (desk.actions(s).unwrap(), floor.actions(s).unwrap());
+            assert_eq!(dl.actions(s), Some(a.min(b)));
+            both_nearer[usize::from(b < a)] = true;
+        }
+        assert_eq!(both_nearer, [true, true]);
+        // Only a floor lamp in the scene: the target is still present.
+        // (FloorPlan325 and 326 are test scenes of the paper split.)
+        let only_floor = task(325, &[(ObjectType::FloorLamp, 15)]);
+        assert!(only_floor.has_target(lamp) && !only_floor.has_target(ObjectType::DeskLamp));
+        assert!(!task(326, &[(ObjectType::Book, 5)]).has_target(lamp));
+
+        // Generated sets draw the group like any target; the file names it `Lamp`.
+        let tasks = vec![only_floor, task(326, &[(ObjectType::Book, 5)])];
+        let set = generate(&tasks, &lamp_targets, Split::Paper, SplitPart::Test, 8, 4).unwrap();
+        assert!(set.episodes.iter().any(|e| e.target == lamp));
+        assert!(
+            set.episodes
+                .iter()
+                .all(|e| e.scene.number() == 326 || e.target == lamp)
+        );
+        let json = serde_json::to_string(&set.episodes[0]).unwrap();
+        let first_lamp = set.episodes.iter().find(|e| e.target == lamp).unwrap();
+        assert!(serde_json::to_string(first_lamp).unwrap().contains("\"target\":\"Lamp\""));
+        assert_eq!(serde_json::from_str::<Episode>(&json).unwrap(), set.episodes[0]);
+
+        // The sampler weights the group by the instances of all its types: 2 lamps, 1 book.
+        let tasks = vec![task(
+            301,
+            &[
+                (ObjectType::DeskLamp, 0),
+                (ObjectType::FloorLamp, 15),
+                (ObjectType::Book, 5),
+                (ObjectType::DeskLamp, 0),
+            ],
+        )];
+        let mut sampler = TrainSampler::new(&tasks, &lamp_targets, 9).unwrap();
+        let lamps = (0..3000)
+            .filter(|_| sampler.sample(&tasks, &lamp_targets).2 == lamp)
+            .count();
+        // 3 of 4 instances are lamps: about 2250.
+        assert!((2100..2400).contains(&lamps), "{lamps}");
     }
 
     #[test]

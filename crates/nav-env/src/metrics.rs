@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 
 use reward_shaping::RewardTerms;
-use scene_core::{Action, AgentState, ObjectType, RoomType};
+use scene_core::{Action, AgentState, RoomType, Target};
 use serde::{Deserialize, Serialize};
 
 /// How SPL measures path length.
@@ -27,8 +27,8 @@ pub struct EpisodeResult {
     pub scene: String,
     /// Room type.
     pub room: RoomType,
-    /// Target type.
-    pub target: ObjectType,
+    /// The target.
+    pub target: Target,
     /// Whether the episode ended with a successful Done.
     pub success: bool,
     /// Actions taken, Done and failed moves included.
@@ -289,7 +289,7 @@ mod tests {
         EpisodeResult {
             scene: "FloorPlan21".into(),
             room,
-            target: ObjectType::Toaster,
+            target: scene_core::ObjectType::Toaster.into(),
             success,
             length,
             optimal,

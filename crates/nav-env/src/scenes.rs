@@ -1,5 +1,5 @@
 //! The scenes an environment can be placed in: prepared observations of perception and the
-//! task's view of each scene (state graph, goal states per target type), aligned by index.
+//! task's view of each scene (state graph, goal states per target), aligned by index.
 
 use std::path::Path;
 use std::sync::{Arc, OnceLock};
@@ -7,13 +7,13 @@ use std::sync::{Arc, OnceLock};
 use perception::vocab::Vocabulary;
 use perception::{PerceptionConfig, PreparedScene, Provenance};
 use scene_core::{
-    DataDir, Distances, NUM_OBJECT_TYPES, ObjectType, Progress, SceneId, StateId, geodesic_metres,
+    DataDir, Distances, NUM_TARGETS, Progress, SceneId, StateId, Target, geodesic_metres,
 };
 
 use crate::episodes::{Episode, SceneTask};
 use crate::{Error, Result};
 
-/// Shortest paths to one (scene, target type)'s goal states.
+/// Shortest paths to one (scene, target)'s goal states.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GoalPaths {
     /// Actions from every state (the BFS of the state graph; SPL's `L`).
@@ -28,7 +28,7 @@ pub struct GoalPaths {
 pub struct SceneSet {
     pub(crate) scenes: Vec<Arc<PreparedScene>>,
     pub(crate) tasks: Vec<SceneTask>,
-    /// Shortest paths to each (scene, target type)'s goal states, computed on first use: an
+    /// Shortest paths to each (scene, target)'s goal states, computed on first use: an
     /// episode reset is then a lookup instead of a BFS and a Dijkstra.
     goals: Vec<Vec<OnceLock<Arc<GoalPaths>>>>,
 }
@@ -58,7 +58,7 @@ impl SceneSet {
             tasks.push(SceneTask::new(id, Arc::new(p.graph().clone()), visibility));
         }
         let goals = (0..scenes.len())
-            .map(|_| (0..NUM_OBJECT_TYPES).map(|_| OnceLock::new()).collect())
+            .map(|_| (0..NUM_TARGETS).map(|_| OnceLock::new()).collect())
             .collect();
         Ok(SceneSet {
             scenes,
@@ -105,9 +105,11 @@ impl SceneSet {
     }
 
     /// Shortest paths from every state of scene `scene` to the states where an instance of
-    /// `target` is visible: in actions (BFS over the state graph) and in metres (geodesic over
-    /// the grid). Computed once per (scene, target) and shared by every environment.
-    pub fn goal_paths(&self, scene: usize, target: ObjectType) -> Arc<GoalPaths> {
+    /// `target` (of any of its types) is visible: in actions (BFS over the state graph) and in
+    /// metres (geodesic over the grid). Computed once per (scene, target) and shared by every
+    /// environment.
+    pub fn goal_paths(&self, scene: usize, target: impl Into<Target>) -> Arc<GoalPaths> {
+        let target = target.into();
         self.goals[scene][target.index()]
             .get_or_init(|| {
                 let task = &self.tasks[scene];

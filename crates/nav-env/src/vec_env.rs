@@ -28,7 +28,7 @@
 
 use perception::Observation;
 use reward_shaping::{AnyReward, RewardTerms};
-use scene_core::{Action, AgentState, ObjectType};
+use scene_core::{Action, AgentState, Target};
 
 use crate::env::{NavEnv, StepLimits};
 use crate::episodes::{Episode, Targets, TrainSampler};
@@ -46,8 +46,8 @@ pub struct EpisodeStart {
     pub scene: usize,
     /// Start state.
     pub start: AgentState,
-    /// Target type.
-    pub target: ObjectType,
+    /// The target.
+    pub target: Target,
     /// Step limit.
     pub max_steps: u32,
 }
