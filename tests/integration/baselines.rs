@@ -31,6 +31,17 @@ fn baselines_on(
         .unwrap()
         .episodes;
     assert_eq!(episodes.len(), 4 * per_room);
+    for e in &episodes {
+        assert!(targets.contains(e.scene.room_type(), e.target), "{e:?}");
+    }
+    if targets == TargetSet::Savn {
+        // SAVN's Lamp (a desk or a floor lamp) and CoffeeMachine (v1's CoffeeMaker) are drawn
+        // like the other targets, and the oracle solves them below.
+        for name in ["Lamp", "CoffeeMachine"] {
+            let t: scene_core::Target = name.parse().unwrap();
+            assert!(episodes.iter().any(|e| e.target == t), "no {name} episode");
+        }
+    }
     let reward = reward_of(&cfg, "binary");
     let opts = PlayOptions::default();
     let oracle = play(&mut OraclePolicy, &set, &reward, &episodes, &opts, &Silent).unwrap();

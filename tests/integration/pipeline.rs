@@ -19,7 +19,7 @@ fn one_step_through_every_layer() {
     assert!(
         TargetSet::Paper
             .targets(RoomType::Kitchen)
-            .contains(&target)
+            .contains(&target.into())
     );
     let start = task
         .graph

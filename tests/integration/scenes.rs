@@ -228,3 +228,31 @@ fn scenes_and_state_graphs_round_trip_through_serde() {
         assert_eq!(back, g);
     }
 }
+
+#[test]
+fn every_savn_target_has_instances_in_each_part_of_the_savn_split() {
+    use reward_shaping::TargetSet;
+    use scene_core::RoomType;
+    // Nothing of SAVN's lists is left unmatched any more: each entry (Lamp = DeskLamp or
+    // FloorLamp, CoffeeMachine for v1's CoffeeMaker) has an instance in some scene of its room
+    // type, in the training, validation and test scenes alike.
+    let scenes = all_scenes();
+    assert_eq!(TargetSet::Savn.len(), 21);
+    for room in RoomType::ALL {
+        for target in TargetSet::Savn.targets(room) {
+            for part in [SplitPart::Train, SplitPart::Val, SplitPart::Test] {
+                let ids = Split::Savn.scenes(part, Some(room));
+                let with: Vec<&str> = scenes
+                    .iter()
+                    .filter(|s| s.id.is_some_and(|id| ids.contains(&id)))
+                    .filter(|s| s.objects.iter().any(|o| target.contains(o.object_type)))
+                    .map(|s| s.name.as_str())
+                    .collect();
+                assert!(
+                    !with.is_empty(),
+                    "{room} {target}: no {part} scene of the SAVN split holds one"
+                );
+            }
+        }
+    }
+}

@@ -53,7 +53,7 @@ impl Fixture {
             action: s.action,
             success: s.success,
             terminal: s.terminal,
-            target: s.target,
+            target: s.target.into(),
             room: s.room,
             scene: s.scene,
             sightings: &self.sightings[s.range.0..s.range.1],
@@ -79,10 +79,11 @@ fn fixture() -> Fixture {
     for e in 0..EPISODES {
         let scene = &scenes[e % scenes.len()];
         let room = scene.room_type;
+        // The paper's targets are single types.
         let present: Vec<ObjectType> = TargetSet::Paper
             .targets(room)
             .iter()
-            .copied()
+            .filter_map(|t| t.single())
             .filter(|t| scene.objects_of(*t).next().is_some())
             .collect();
         let target = present[rng.random_range(0..present.len())];

@@ -35,10 +35,10 @@ pub enum Error {
         /// What is wrong.
         reason: String,
     },
-    /// No GloVe vector is known for a target type (neither through its MJOLNIR node nor by
-    /// its own name).
-    #[error("no GloVe vector for target type `{0}`")]
-    UnknownTarget(scene_core::ObjectType),
+    /// No GloVe vector is known for a target (neither through its MJOLNIR node nor by its own
+    /// name).
+    #[error("no GloVe vector for target `{0}`")]
+    UnknownTarget(scene_core::Target),
     /// An unknown model kind name.
     #[error("unknown model kind `{0}` (expected {expected})", expected = crate::ModelKind::expected())]
     UnknownKind(String),

@@ -19,7 +19,7 @@ use std::sync::{Arc, OnceLock};
 
 use perception::{CELLS, CONTEXT_COLS, Observation};
 use rand::{Rng, RngExt};
-use scene_core::ObjectType;
+use scene_core::{NUM_TARGETS, Target};
 
 use crate::Result;
 use crate::priors::{GLOVE_DIM, Priors, cosine};
@@ -293,12 +293,12 @@ impl Rollout {
     }
 }
 
-/// What the encoder knows about one target type: its GloVe vector and the cosine column of
+/// What the encoder knows about one target: its GloVe vector and the cosine column of
 /// MJOLNIR's node state. Cheap to clone.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TargetCode {
-    /// The target type.
-    pub target: ObjectType,
+    /// The target.
+    pub target: Target,
     glove: Arc<[f32]>,
     cosine: Arc<[f32]>,
 }
@@ -309,7 +309,8 @@ impl TargetCode {
         &self.glove
     }
 
-    /// Cosine similarity of every MJOLNIR node's GloVe vector to the target's.
+    /// Cosine similarity of every MJOLNIR node's GloVe vector to the target's; for a group
+    /// target, 1 at the nodes of its member types too (see [`Encoder::target`]).
     pub fn cosine(&self) -> &[f32] {
         &self.cosine
     }
@@ -325,7 +326,7 @@ pub struct Encoder {
     nodes: usize,
     depth_scale: f32,
     priors: Arc<Priors>,
-    /// Each target type's code, computed on first use (indexed by [`ObjectType::index`];
+    /// Each target's code, computed on first use (indexed by [`Target::index`];
     /// shared by clones, so all workers of a run fill one cache). A code costs 101 cosines
     /// over 300 dimensions, about 0.15 ms: once per episode it was 11 % of a compact update.
     codes: Arc<[OnceLock<TargetCode>]>,
@@ -356,7 +357,7 @@ impl Encoder {
             nodes,
             depth_scale: Self::DEFAULT_DEPTH_SCALE,
             priors,
-            codes: ObjectType::ALL.iter().map(|_| OnceLock::new()).collect(),
+            codes: (0..NUM_TARGETS).map(|_| OnceLock::new()).collect(),
         }
     }
 
@@ -387,12 +388,19 @@ impl Encoder {
         &self.priors
     }
 
-    /// Encodes a target type (once per episode).
+    /// Encodes a target (once per episode): its GloVe vector ([`Priors::target_glove`]) and
+    /// the cosine column of the object state.
+    ///
+    /// A group target (`Lamp`) has the vector of its v1 name, so its own MJOLNIR node (`Lamp`)
+    /// gets cosine 1; but perception shows lamps on the nodes of the member types (`DeskLamp`,
+    /// `FloorLamp`), the `Lamp` node staying empty. Those member nodes therefore get cosine 1
+    /// too: as for a single type, the nodes where the target appears carry the target's mark.
     ///
     /// # Errors
     /// [`Error::UnknownTarget`](crate::Error::UnknownTarget) when the priors hold no GloVe
     /// vector for it.
-    pub fn target(&self, target: ObjectType) -> Result<TargetCode> {
+    pub fn target(&self, target: impl Into<Target>) -> Result<TargetCode> {
+        let target = target.into();
         if let Some(code) = self.codes.get(target.index()).and_then(OnceLock::get) {
             return Ok(code.clone());
         }
@@ -404,13 +412,20 @@ impl Encoder {
         Ok(code)
     }
 
-    fn compute_target(&self, target: ObjectType) -> Result<TargetCode> {
+    fn compute_target(&self, target: Target) -> Result<TargetCode> {
         let glove = self.priors.target_glove(target)?;
-        let cosine: Vec<f32> = self
+        let mut cosine: Vec<f32> = self
             .node_glove
             .chunks_exact(GLOVE_DIM)
             .map(|n| cosine(n, glove))
             .collect();
+        if let Target::Group(g) = target {
+            for t in g.types() {
+                if let Some(node) = self.priors.vocab().node_of(*t) {
+                    cosine[node] = 1.0;
+                }
+            }
+        }
         Ok(TargetCode {
             target,
             glove: glove.into(),
@@ -478,6 +493,7 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
+    use scene_core::{ObjectType, TargetGroup};
 
     fn layout() -> InputLayout {
         InputLayout {
@@ -543,7 +559,7 @@ mod tests {
         let twin = enc.clone();
         for t in [ObjectType::Toaster, ObjectType::Laptop, ObjectType::Toaster] {
             let first = enc.target(t).expect("a target");
-            let fresh = enc.compute_target(t).expect("a target");
+            let fresh = enc.compute_target(t.into()).expect("a target");
             assert_eq!(first.glove(), fresh.glove());
             assert_eq!(first.cosine(), fresh.cosine());
             // The clone reads the code its original cached: the very same allocation.
@@ -558,6 +574,50 @@ mod tests {
         if let Some(t) = unknown {
             assert!(enc.target(t).is_err() && enc.target(t).is_err());
         }
+    }
+
+    #[test]
+    fn a_lamp_target_is_glove_lamp_and_marks_the_nodes_lamps_show_on() {
+        let priors = shipped_priors();
+        let enc = Encoder::new(priors.clone());
+        let lamp = enc.target(TargetGroup::Lamp).unwrap();
+        assert_eq!(lamp.target, Target::Group(TargetGroup::Lamp));
+        assert_eq!(lamp.glove(), priors.glove_v1("Lamp").unwrap());
+        let vocab = priors.vocab();
+        let node = |name: &str| vocab.node_named(name).unwrap();
+        // The v1 node `Lamp` (empty in 5.0 scenes) and the member types' nodes are the target's.
+        for name in ["Lamp", "DeskLamp", "FloorLamp"] {
+            approx::assert_relative_eq!(lamp.cosine()[node(name)], 1.0, max_relative = 1e-5);
+        }
+        // Elsewhere the cosine of GloVe("Lamp") to the node's vector.
+        let bed = node("Bed");
+        let want = cosine(
+            &enc.node_glove[bed * GLOVE_DIM..(bed + 1) * GLOVE_DIM],
+            lamp.glove(),
+        );
+        approx::assert_relative_eq!(lamp.cosine()[bed], want);
+        assert!(want < 0.99);
+        // A single type keeps its own vector and marks no other node.
+        let desk = enc.target(ObjectType::DeskLamp).unwrap();
+        assert_eq!(desk.glove(), priors.glove_v1("DeskLamp").unwrap());
+        assert!(desk.cosine()[node("FloorLamp")] < 0.99);
+        // The row's target input is GloVe("Lamp").
+        let n = enc.nodes();
+        let (semantic, depth, context) = (
+            vec![0u8; (n + 1) * CELLS],
+            vec![0.0f32; CELLS],
+            vec![0.0f32; n * CONTEXT_COLS],
+        );
+        let obs = Observation {
+            semantic: &semantic,
+            cell_depth: &depth,
+            context: &context,
+            detections: &[],
+            visible: &[],
+        };
+        let mut i = Inputs::zeros(layout(), 1);
+        enc.write(&mut i, 0, &obs, &lamp);
+        assert_eq!(&i.target[..GLOVE_DIM], priors.glove_v1("Lamp").unwrap());
     }
 
     #[test]

@@ -9,9 +9,12 @@
 //!   `mjolnir_v1_objects.txt` (the order of [`perception::vocab::Vocabulary`]).
 //!
 //! # Target names
-//! Targets are AI2-THOR 5.0 [`ObjectType`]s. A target's GloVe vector is the one of its MJOLNIR
-//! node ([`Vocabulary::node_of`], which maps renamed types such as `DiningTable` to the v1 node
-//! `TableTop`), else the vector stored under its own name.
+//! Targets are AI2-THOR 5.0 [`ObjectType`](scene_core::ObjectType)s or groups of them
+//! ([`Target`]). A type's GloVe vector is the one of its MJOLNIR node
+//! ([`Vocabulary::node_of`], which maps renamed types such as `DiningTable` to the v1 node
+//! `TableTop`), else the vector stored under its own name. A group stands for the v1 type of
+//! its name (`Lamp`, which 5.0 split into `DeskLamp` and `FloorLamp`), so its vector is the one
+//! of that v1 name.
 //!
 //! # The GCN's 83-node graph (a documented substitute)
 //! SAVN's 83×83 adjacency (`data/gcn/adjmat.dat` in SAVN's S3 archive) is not public
@@ -30,7 +33,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use perception::vocab::Vocabulary;
-use scene_core::{DataDir, ObjectType};
+use scene_core::{DataDir, Target};
 use serde::{Deserialize, Serialize};
 
 use crate::{Error, Result};
@@ -262,16 +265,21 @@ impl Priors {
         self.glove_v1.get(name).map(Vec::as_slice)
     }
 
-    /// The GloVe vector of a target type: its MJOLNIR node's vector, else the one under its
-    /// own name (see the module docs).
+    /// The GloVe vector of a target: a type's MJOLNIR node's vector, else the one under its
+    /// own name; a group's, the one under its (v1) name (see the module docs).
     ///
     /// # Errors
-    /// [`Error::UnknownTarget`] when neither exists.
-    pub fn target_glove(&self, target: ObjectType) -> Result<&[f32]> {
-        self.vocab
-            .node_of(target)
-            .and_then(|n| self.glove_v1(self.vocab.name(n)))
-            .or_else(|| self.glove_v1(target.name()))
+    /// [`Error::UnknownTarget`] when none exists.
+    pub fn target_glove(&self, target: impl Into<Target>) -> Result<&[f32]> {
+        let target = target.into();
+        let v = match target {
+            Target::Type(t) => self
+                .vocab
+                .node_of(t)
+                .and_then(|n| self.glove_v1(self.vocab.name(n))),
+            Target::Group(_) => None,
+        };
+        v.or_else(|| self.glove_v1(target.name()))
             .ok_or(Error::UnknownTarget(target))
     }
 
@@ -328,6 +336,7 @@ impl Priors {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use scene_core::ObjectType;
 
     fn priors() -> Priors {
         Priors::load(
@@ -388,8 +397,8 @@ mod tests {
     #[test]
     fn every_target_of_the_reference_tasks_has_a_vector() {
         let p = priors();
-        // MJOLNIR / RS (docs/PROTOCOL.md §1.2) and the effective SAVN targets (SAVN's `Lamp` has no
-        // AI2-THOR 5.0 type; 5.0 splits it into `DeskLamp` and `FloorLamp`).
+        // MJOLNIR / RS (docs/PROTOCOL.md §1.2) and SAVN's targets (SAVN's `Lamp` is the group of
+        // `DeskLamp` and `FloorLamp`, with the vector of the v1 name `Lamp`).
         let names = [
             "Toaster",
             "Spatula",
@@ -423,9 +432,10 @@ mod tests {
             "Sink",
             "SoapBottle",
             "FloorLamp",
+            "Lamp",
         ];
         for n in names {
-            let t: ObjectType = n.parse().unwrap();
+            let t: Target = n.parse().unwrap();
             assert!(p.target_glove(t).is_ok(), "{n}");
         }
     }
@@ -445,7 +455,14 @@ mod tests {
         assert!(p.target_glove(ObjectType::LaundryHamper).is_ok());
         assert!(matches!(
             p.target_glove(ObjectType::Doorway),
-            Err(Error::UnknownTarget(ObjectType::Doorway))
+            Err(Error::UnknownTarget(Target::Type(ObjectType::Doorway)))
         ));
+        // A group has the vector of its v1 name.
+        let lamp = Target::Group(scene_core::TargetGroup::Lamp);
+        assert_eq!(p.target_glove(lamp).unwrap(), p.glove_v1("Lamp").unwrap());
+        assert_ne!(
+            p.target_glove(lamp).unwrap(),
+            p.target_glove(ObjectType::DeskLamp).unwrap()
+        );
     }
 }

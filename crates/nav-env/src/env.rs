@@ -581,7 +581,10 @@ mod tests {
         let (mut vis, mut frame) = (Vec::new(), Vec::new());
         // Nothing paid: no candidates, but the sightings are remembered.
         let seen = [sight(1, ObjectType::Cabinet, true), sight(2, t, true)];
-        assert!(partial_candidates(&seen, t.into(), &RewardTerms::ZERO, &mut vis, &mut frame).is_empty());
+        assert!(
+            partial_candidates(&seen, t.into(), &RewardTerms::ZERO, &mut vis, &mut frame)
+                .is_empty()
+        );
         let now = [
             sight(1, ObjectType::Cabinet, true),
             sight(3, ObjectType::CounterTop, true),
@@ -708,9 +711,16 @@ mod tests {
             }
             let m = dl.metres[g.point_of(s)];
             let want_m = dd.metres[g.point_of(s)].min(df.metres[g.point_of(s)]);
-            assert!((m - want_m).abs() < 1e-5 || (m == want_m), "state {i}: {m} {want_m}");
+            assert!(
+                (m - want_m).abs() < 1e-5 || (m == want_m),
+                "state {i}: {m} {want_m}"
+            );
         }
-        assert_eq!(nearer, [true, true], "each lamp is the nearer one somewhere");
+        assert_eq!(
+            nearer,
+            [true, true],
+            "each lamp is the nearer one somewhere"
+        );
         // A state that sees the floor lamp and not the desk lamp: Done succeeds for Lamp and
         // FloorLamp, fails for DeskLamp.
         let only_floor = (0..g.len())

@@ -645,8 +645,15 @@ mod tests {
         );
         let json = serde_json::to_string(&set.episodes[0]).unwrap();
         let first_lamp = set.episodes.iter().find(|e| e.target == lamp).unwrap();
-        assert!(serde_json::to_string(first_lamp).unwrap().contains("\"target\":\"Lamp\""));
-        assert_eq!(serde_json::from_str::<Episode>(&json).unwrap(), set.episodes[0]);
+        assert!(
+            serde_json::to_string(first_lamp)
+                .unwrap()
+                .contains("\"target\":\"Lamp\"")
+        );
+        assert_eq!(
+            serde_json::from_str::<Episode>(&json).unwrap(),
+            set.episodes[0]
+        );
 
         // The sampler weights the group by the instances of all its types: 2 lamps, 1 book.
         let tasks = vec![task(

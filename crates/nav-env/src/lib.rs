@@ -3,9 +3,10 @@
 //! Everything between the world (scene-core, perception, reward-shaping) and a learner:
 //!
 //! - [`SceneSet`]: the scenes an episode can be placed in (prepared observations and the task's
-//!   view of each scene: state graph, goal states per target type);
-//! - [`NavEnv`]: one episode in progress: find an object of the target type; success is a
-//!   Done while an instance is visible; the reward of reward-shaping is paid per step;
+//!   view of each scene: state graph, goal states per target);
+//! - [`NavEnv`]: one episode in progress: find an object of the target (a type, or any type
+//!   of a group such as `Lamp`); success is a Done while an instance is visible; the reward of
+//!   reward-shaping is paid per step;
 //! - [`VecEnv`]: `B` environments stepped in lockstep with auto-reset and start masks, fed by an
 //!   [`EpisodeSource`] (the reference's training sampler or a fixed episode list); training and
 //!   evaluation both drive environments through it;

@@ -171,12 +171,12 @@ pub(crate) fn draw_episode(
         .iter()
         .filter(|s| s.partial_parents != 0.0)
         .flat_map(|s| s.objects.iter().map(|&o| usize::from(o)))
-        .filter(|&o| o < scene.objects.len() && scene.objects[o].object_type != target)
+        .filter(|&o| o < scene.objects.len() && !target.contains(scene.objects[o].object_type))
         .collect();
     parents.sort_unstable();
     parents.dedup();
     let highlight = |i: usize| {
-        if scene.objects[i].object_type == target {
+        if target.contains(scene.objects[i].object_type) {
             Some(TARGET)
         } else if parents.binary_search(&i).is_ok() {
             Some(PARENT)
@@ -205,7 +205,11 @@ pub(crate) fn draw_episode(
     let below = (3.0 * LINE + 8.0) as u32 + CHART_H + (4.0 * LINE) as u32;
     let (mut img, view) = draw_scene(scene, min_w, below, &highlight);
     // Target instances also get a ring, so that small ones stand out.
-    for o in scene.objects.iter().filter(|o| o.object_type == target) {
+    for o in scene
+        .objects
+        .iter()
+        .filter(|o| target.contains(o.object_type))
+    {
         let (cx, cy) = view.px(o.aabb.center.x, o.aabb.center.z);
         ring(&mut img, cx, cy, 11.0, TARGET);
     }

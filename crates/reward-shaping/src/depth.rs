@@ -254,8 +254,8 @@ mod tests {
 
     #[test]
     fn a_group_target_pays_for_instances_of_any_of_its_types() {
-        use scene_core::RoomType::Bedroom;
         use crate::{RelationPrior, Sighting, StepContext};
+        use scene_core::RoomType::Bedroom;
         use scene_core::{Action, Target, TargetGroup};
         let lamp = Target::Group(TargetGroup::Lamp);
         let prior = RelationPrior::from_entries([(Bedroom, lamp, Desk, 0.8)]).unwrap();
@@ -265,12 +265,18 @@ mod tests {
             StepContext::new(Action::MoveAhead, TargetGroup::Lamp, Bedroom, seen)
         }
         // A floor lamp at 2 m is the target: 0.5 · 0.7; the floor is nothing.
-        let seen = [see(1, Floor, true, 0.5, 1.0), see(4, FloorLamp, false, 0.05, 2.0)];
+        let seen = [
+            see(1, Floor, true, 0.5, 1.0),
+            see(4, FloorLamp, false, 0.05, 2.0),
+        ];
         let t = r.step(&mut m, &step(&seen));
         assert_relative_eq!(t.partial_target, 0.35, epsilon = 1e-6);
         assert_relative_eq!(t.partial_parents, 0.0);
         // A desk lamp at 1 m is another instance of the target, its desk (Pr 0.8) a parent.
-        let seen = [see(2, Desk, false, 0.2, 3.0), see(5, DeskLamp, true, 0.05, 1.0)];
+        let seen = [
+            see(2, Desk, false, 0.2, 3.0),
+            see(5, DeskLamp, true, 0.05, 1.0),
+        ];
         let t = r.step(&mut m, &step(&seen));
         assert_relative_eq!(t.partial_target, 0.5 * 0.85, epsilon = 1e-6);
         assert_relative_eq!(t.partial_parents, 0.5 * 0.8 * 0.55, epsilon = 1e-6);

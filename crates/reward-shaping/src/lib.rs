@@ -18,7 +18,7 @@
 //!   table of kinds (name, help, parsing, constructor) that configuration reads;
 //!   [`kind_names`] lists the names for a command line.
 //! - [`RelationPrior`]: Pr(t | p) derived from a split's training scenes or read from a table;
-//!   [`TargetSet`]: the target types per room type.
+//!   [`TargetSet`]: the targets per room type (types, or groups such as SAVN's `Lamp`).
 //!
 //! `docs/REWARDS.md` lists every variant with its formula, defaults and deviations.
 //!

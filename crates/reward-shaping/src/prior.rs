@@ -594,13 +594,17 @@ mod tests {
         let bad_parent = r#"{"Bedroom": {"Book": {"Lamp": 0.5}}}"#;
         let e =
             RelationPrior::from_json_str(bad_parent, file, &JsonOptions::default()).unwrap_err();
-        assert!(matches!(e, Error::UnknownName { what: "parent", .. }), "{e}");
+        assert!(
+            matches!(e, Error::UnknownName { what: "parent", .. }),
+            "{e}"
+        );
     }
 
     #[test]
     fn a_table_may_hold_a_group_row() {
         let lamp = Target::Group(scene_core::TargetGroup::Lamp);
-        let text = r#"{"Bedroom": {"Lamp": {"Desk": 0.6, "SideTable": 0.3}, "DeskLamp": {"Desk": 0.9}}}"#;
+        let text =
+            r#"{"Bedroom": {"Lamp": {"Desk": 0.6, "SideTable": 0.3}, "DeskLamp": {"Desk": 0.9}}}"#;
         let p = RelationPrior::from_json_str(text, Path::new("t.json"), &JsonOptions::default())
             .unwrap();
         assert_eq!(p.parents(Bedroom, lamp), &[(Desk, 0.6), (SideTable, 0.3)]);
@@ -639,7 +643,10 @@ mod tests {
         assert_relative_eq!(prior.probability(Bedroom, lamp, Desk), 1.0 / 3.0);
         assert_relative_eq!(prior.probability(Bedroom, lamp, SideTable), 1.0 / 3.0);
         assert_relative_eq!(prior.probability(Bedroom, DeskLamp, Desk), 0.5);
-        assert!(prior.parents(Bedroom, FloorLamp).is_empty(), "the floor is excluded");
+        assert!(
+            prior.parents(Bedroom, FloorLamp).is_empty(),
+            "the floor is excluded"
+        );
         // Ties break by type order: Desk before SideTable.
         assert_eq!(prior.parents(Bedroom, lamp)[0].0, Desk);
     }

@@ -88,12 +88,7 @@ const SAVN_BEDROOM: &[Target] = &[
     ty(Book),
     ty(AlarmClock),
 ];
-const SAVN_BATHROOM: &[Target] = &[
-    ty(Sink),
-    ty(ToiletPaper),
-    ty(SoapBottle),
-    ty(LightSwitch),
-];
+const SAVN_BATHROOM: &[Target] = &[ty(Sink), ty(ToiletPaper), ty(SoapBottle), ty(LightSwitch)];
 
 impl TargetSet {
     /// Every named set.
@@ -194,7 +189,14 @@ mod tests {
         ),
         (
             RoomType::LivingRoom,
-            &["Pillow", "Laptop", "Television", "GarbageCan", "Box", "Bowl"],
+            &[
+                "Pillow",
+                "Laptop",
+                "Television",
+                "GarbageCan",
+                "Box",
+                "Bowl",
+            ],
         ),
         (
             RoomType::Bedroom,
@@ -214,7 +216,11 @@ mod tests {
             assert_eq!(targets.len(), names.len(), "{room}");
             for (name, target) in names.iter().zip(targets) {
                 // The one rename of 5.0; every other name is a type or a group of that name.
-                let name = if *name == "CoffeeMaker" { "CoffeeMachine" } else { name };
+                let name = if *name == "CoffeeMaker" {
+                    "CoffeeMachine"
+                } else {
+                    name
+                };
                 let parsed: Target = name.parse().unwrap_or_else(|e| panic!("{room}: {e}"));
                 assert_eq!(parsed, *target, "{room}");
             }
@@ -225,7 +231,12 @@ mod tests {
         assert!(TargetSet::Savn.contains(RoomType::Kitchen, CoffeeMachine));
         // The paper's targets are single types.
         for room in RoomType::ALL {
-            assert!(TargetSet::Paper.targets(room).iter().all(|t| t.single().is_some()));
+            assert!(
+                TargetSet::Paper
+                    .targets(room)
+                    .iter()
+                    .all(|t| t.single().is_some())
+            );
         }
     }
 

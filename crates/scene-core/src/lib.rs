@@ -38,9 +38,9 @@ mod object_type;
 pub mod progress;
 mod room;
 mod scene;
-mod target;
 #[cfg(feature = "test-support")]
 pub mod strategies;
+mod target;
 
 pub use error::{Error, Result};
 pub use geometry::{Aabb, Obb};

@@ -242,13 +242,22 @@ mod tests {
         assert_eq!(lamp.types(), &[ObjectType::DeskLamp, ObjectType::FloorLamp]);
         assert!(lamp.contains(ObjectType::DeskLamp) && lamp.contains(ObjectType::FloorLamp));
         assert!(!lamp.contains(ObjectType::Floor));
-        assert_eq!((lamp.single(), lamp.group()), (None, Some(TargetGroup::Lamp)));
+        assert_eq!(
+            (lamp.single(), lamp.group()),
+            (None, Some(TargetGroup::Lamp))
+        );
         for t in ObjectType::ALL {
             let target = Target::from(*t);
             assert_eq!(target.types(), &[*t]);
             assert_eq!(target.single(), Some(*t));
             assert!(target.contains(*t));
-            assert!(ObjectType::ALL.iter().filter(|o| target.contains(**o)).count() == 1);
+            assert!(
+                ObjectType::ALL
+                    .iter()
+                    .filter(|o| target.contains(**o))
+                    .count()
+                    == 1
+            );
         }
         assert!(!Target::from(ObjectType::DeskLamp).contains(ObjectType::FloorLamp));
     }
@@ -267,7 +276,10 @@ mod tests {
         assert_eq!(serde_json::to_string(&lamp).unwrap(), "\"Lamp\"");
         assert_eq!(serde_json::from_str::<Target>("\"Lamp\"").unwrap(), lamp);
         let e = serde_json::from_str::<Target>("\"CoffeeMaker\"").unwrap_err();
-        assert!(e.to_string().contains("unknown target `CoffeeMaker`"), "{e}");
+        assert!(
+            e.to_string().contains("unknown target `CoffeeMaker`"),
+            "{e}"
+        );
         assert!(serde_json::from_str::<Target>("3").is_err());
         assert_eq!(
             "lamp".parse::<Target>(),
