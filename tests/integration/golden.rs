@@ -36,7 +36,9 @@ fn rollout() -> u64 {
     let mut new_episode = |env: &mut NavEnv, bytes: &mut Vec<u8>| {
         let (scene, start, target) = sampler.sample(world.tasks(), &targets);
         env.reset(&world, &reward, scene, start, target, 30);
-        bytes.extend_from_slice(&(target as u32).to_le_bytes());
+        // A single type's target index is its type index, so the digest is the one of the
+        // days when targets were types.
+        bytes.extend_from_slice(&(target.index() as u32).to_le_bytes());
     };
     new_episode(&mut env, &mut bytes);
     for _ in 0..100 {

@@ -230,29 +230,40 @@ fn scenes_and_state_graphs_round_trip_through_serde() {
 }
 
 #[test]
-fn every_savn_target_has_instances_in_each_part_of_the_savn_split() {
+fn every_savn_target_but_the_kitchen_box_has_instances_in_a_scene_of_its_room_type() {
     use reward_shaping::TargetSet;
-    use scene_core::RoomType;
-    // Nothing of SAVN's lists is left unmatched any more: each entry (Lamp = DeskLamp or
-    // FloorLamp, CoffeeMachine for v1's CoffeeMaker) has an instance in some scene of its room
-    // type, in the training, validation and test scenes alike.
+    use scene_core::{RoomType, Target};
+    // Nothing of SAVN's lists is left unmatched by name any more: Lamp is DeskLamp or
+    // FloorLamp, CoffeeMachine is v1's CoffeeMaker. Each entry has an instance in some scene
+    // of the SAVN split of its room type, except the kitchen's Box: no AI2-THOR 5.0 kitchen
+    // holds one (SAVN's v1 kitchens did), so kitchen episodes never draw it.
     let scenes = all_scenes();
     assert_eq!(TargetSet::Savn.len(), 21);
+    let mut absent = Vec::new();
     for room in RoomType::ALL {
+        let ids: Vec<SceneId> = [SplitPart::Train, SplitPart::Val, SplitPart::Test]
+            .into_iter()
+            .flat_map(|part| Split::Savn.scenes(part, Some(room)))
+            .collect();
         for target in TargetSet::Savn.targets(room) {
-            for part in [SplitPart::Train, SplitPart::Val, SplitPart::Test] {
-                let ids = Split::Savn.scenes(part, Some(room));
-                let with: Vec<&str> = scenes
-                    .iter()
-                    .filter(|s| s.id.is_some_and(|id| ids.contains(&id)))
-                    .filter(|s| s.objects.iter().any(|o| target.contains(o.object_type)))
-                    .map(|s| s.name.as_str())
-                    .collect();
-                assert!(
-                    !with.is_empty(),
-                    "{room} {target}: no {part} scene of the SAVN split holds one"
-                );
+            let present = scenes
+                .iter()
+                .filter(|s| s.id.is_some_and(|id| ids.contains(&id)))
+                .any(|s| s.objects.iter().any(|o| target.contains(o.object_type)));
+            if !present {
+                absent.push((room, *target));
             }
         }
+    }
+    assert_eq!(absent, [(RoomType::Kitchen, Target::Type(ObjectType::Box))]);
+    // Lamp takes in both of its types: every bedroom has a desk or a floor lamp.
+    let lamp: Target = "Lamp".parse().unwrap();
+    let bedrooms = scenes.iter().filter(|s| s.room_type == RoomType::Bedroom);
+    for s in bedrooms {
+        assert!(
+            s.objects.iter().any(|o| lamp.contains(o.object_type)),
+            "{}",
+            s.name
+        );
     }
 }
