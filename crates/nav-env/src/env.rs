@@ -711,10 +711,13 @@ mod tests {
             }
             let m = dl.metres[g.point_of(s)];
             let want_m = dd.metres[g.point_of(s)].min(df.metres[g.point_of(s)]);
-            assert!(
-                (m - want_m).abs() < 1e-5 || (m == want_m),
-                "state {i}: {m} {want_m}"
-            );
+            // Both infinite where no lamp is reachable, else equal within rounding.
+            let same = if want_m.is_finite() {
+                (m - want_m).abs() < 1e-5
+            } else {
+                m.is_infinite()
+            };
+            assert!(same, "state {i}: {m} {want_m}");
         }
         assert_eq!(
             nearer,
