@@ -228,3 +228,42 @@ fn scenes_and_state_graphs_round_trip_through_serde() {
         assert_eq!(back, g);
     }
 }
+
+#[test]
+fn every_savn_target_but_the_kitchen_box_has_instances_in_a_scene_of_its_room_type() {
+    use reward_shaping::TargetSet;
+    use scene_core::{RoomType, Target};
+    // Nothing of SAVN's lists is left unmatched by name any more: Lamp is DeskLamp or
+    // FloorLamp, CoffeeMachine is v1's CoffeeMaker. Each entry has an instance in some scene
+    // of the SAVN split of its room type, except the kitchen's Box: no AI2-THOR 5.0 kitchen
+    // holds one (SAVN's v1 kitchens did), so kitchen episodes never draw it.
+    let scenes = all_scenes();
+    assert_eq!(TargetSet::Savn.len(), 21);
+    let mut absent = Vec::new();
+    for room in RoomType::ALL {
+        let ids: Vec<SceneId> = [SplitPart::Train, SplitPart::Val, SplitPart::Test]
+            .into_iter()
+            .flat_map(|part| Split::Savn.scenes(part, Some(room)))
+            .collect();
+        for target in TargetSet::Savn.targets(room) {
+            let present = scenes
+                .iter()
+                .filter(|s| s.id.is_some_and(|id| ids.contains(&id)))
+                .any(|s| s.objects.iter().any(|o| target.contains(o.object_type)));
+            if !present {
+                absent.push((room, *target));
+            }
+        }
+    }
+    assert_eq!(absent, [(RoomType::Kitchen, Target::Type(ObjectType::Box))]);
+    // Lamp takes in both of its types: every bedroom has a desk or a floor lamp.
+    let lamp: Target = "Lamp".parse().unwrap();
+    let bedrooms = scenes.iter().filter(|s| s.room_type == RoomType::Bedroom);
+    for s in bedrooms {
+        assert!(
+            s.objects.iter().any(|o| lamp.contains(o.object_type)),
+            "{}",
+            s.name
+        );
+    }
+}
