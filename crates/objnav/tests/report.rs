@@ -33,7 +33,7 @@ fn results(successes: usize) -> Vec<EpisodeResult> {
                 } else {
                     RoomType::Bathroom
                 },
-                target: ObjectType::Toaster,
+                target: ObjectType::Toaster.into(),
                 success: i < successes,
                 length: 2 * optimal,
                 optimal: Some(optimal),
