@@ -65,10 +65,14 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
     }
     writeln!(
         out,
-        "sweep {}: {} runs in {}{}",
+        "sweep {}: {} runs in {}{}{}",
         args.sweep.display(),
         runs.len(),
         sweep.out.display(),
+        sweep
+            .record
+            .as_ref()
+            .map_or(String::new(), |r| format!(", records in {}", r.display())),
         if shard == Shard::ALL {
             String::new()
         } else {
@@ -77,12 +81,13 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
     )?;
     if args.dry_run {
         for r in &mine {
-            let status = match r.status() {
+            let status = match r.status(args.eval) {
                 Ok(RunStatus::New) => "new".to_owned(),
                 Ok(RunStatus::Partial { episodes }) => {
                     format!("resumes at {episodes}/{}", r.config.train.episodes)
                 }
                 Ok(RunStatus::Done) => "done".to_owned(),
+                Ok(RunStatus::Recorded) => "recorded".to_owned(),
                 Err(e) => format!("error: {e}"),
             };
             writeln!(out, "{:>4}  {:<14}  {}", r.index, status, r.dir.display())?;
@@ -166,7 +171,11 @@ fn one_run(
         cfg.train.progress = false;
     }
     let progress = Reporter::new(quiet || !cfg.train.progress);
-    let mut said = match run.status()? {
+    let mut said = match run.status(args.eval)? {
+        RunStatus::Recorded => {
+            let record = run.record.as_deref().unwrap_or(&run.dir);
+            return Ok(format!("recorded in {}, skipped", record.display()));
+        }
         RunStatus::Done => "done before, skipped".to_owned(),
         RunStatus::Partial { episodes } => {
             let overrides = trainer::train::ResumeOverrides {
@@ -196,7 +205,9 @@ fn one_run(
             )
         }
     };
-    if args.eval && !selected(&run.dir, cfg.train.episodes)? {
+    if args.eval
+        && !trainer::select::Selection::load(&run.dir)?.is_some_and(|s| s.saw(cfg.train.episodes))
+    {
         let overrides = trainer::eval::EvalOverrides {
             device: args.device,
             ..trainer::eval::EvalOverrides::default()
@@ -213,15 +224,17 @@ fn one_run(
             run.dir.join(&s.test.result).display()
         ));
     }
+    if let Some(record) = &run.record {
+        let w = trainer::record::write(&run.dir, record)
+            .with_context(|| format!("recording {} in {}", run.dir.display(), record.display()))?;
+        said.push_str(&format!(
+            "; recorded in {} ({} files, {} KB)",
+            record.display(),
+            w.files.len(),
+            w.bytes.div_ceil(1024)
+        ));
+    }
     Ok(said)
-}
-
-/// Whether `run` holds a selection that saw a checkpoint at `episodes` or later.
-fn selected(run: &Path, episodes: u64) -> anyhow::Result<bool> {
-    Ok(trainer::select::Selection::load(run)?.is_some_and(|s| {
-        s.test.trained_episodes >= episodes
-            || s.candidates.iter().any(|c| c.trained_episodes >= episodes)
-    }))
 }
 
 /// `--slurm FILE`: the array script, written atomically.

@@ -402,6 +402,111 @@ fn a_sweep_trains_its_grid_skips_what_is_done_and_writes_a_slurm_array() {
     assert!(stderr(&o).contains("lrr"), "{}", stderr(&o));
 }
 
+/// A sweep with `record` leaves each finished run's small record, which a clone without the
+/// run folders skips and `objnav report` reads.
+#[test]
+fn a_recorded_sweep_continues_without_its_run_folders_and_reports_from_the_records() {
+    let dir = tempfile::tempdir().unwrap();
+    let quick = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/quick.toml");
+    let out = dir.path().join("runs");
+    let record = dir.path().join("results");
+    let sweep = dir.path().join("grid.toml");
+    std::fs::write(
+        &sweep,
+        format!(
+            "base = {quick:?}\nout = {out:?}\nrecord = {record:?}\n[set]\n\"train.episodes\" = 40\n\
+             \"a3c.workers\" = 1\n\"train.log_every\" = 10\n\"scenes.prepared_dir\" = {:?}\n\
+             \"eval.per_room\" = 4\n[axes]\n\"reward.kind\" = [\"binary\", \"depth\"]\n\
+             \"train.seed\" = [1, 2]\n",
+            dir.path().join("prepared")
+        ),
+    )
+    .unwrap();
+    let sweep_s = sweep.to_str().unwrap();
+    let stdout = |o: &Output| String::from_utf8_lossy(&o.stdout).into_owned();
+
+    // Only one of the four runs first: the sweep stops half-way.
+    let o = objnav(&["sweep", sweep_s, "--eval", "--quiet", "--shard", "0/4"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("recorded in"), "{}", stdout(&o));
+    let first = record.join("reward.kind=binary,train.seed=1");
+    for f in [
+        "config.toml",
+        "manifest.json",
+        "train.jsonl",
+        "selection.json",
+    ] {
+        assert!(first.join(f).is_file(), "{f} missing from the record");
+    }
+    assert!(
+        !first.join("checkpoints").exists(),
+        "no checkpoint in a record"
+    );
+    let sel: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(first.join("selection.json")).unwrap())
+            .unwrap();
+    let test = first.join(sel["test"]["result"].as_str().unwrap());
+    let result = std::fs::read_to_string(&test).unwrap();
+    assert!(result.contains("\"results\"") && !result.contains("trajectory"));
+    let full = std::fs::read_to_string(
+        out.join("reward.kind=binary,train.seed=1")
+            .join(sel["test"]["result"].as_str().unwrap()),
+    )
+    .unwrap();
+    assert!(
+        full.contains("trajectory"),
+        "the run folder keeps the trajectories"
+    );
+
+    // "Another clone": the run folders are gone, the records stay. The recorded run is not
+    // trained again; the other three are.
+    std::fs::remove_dir_all(&out).unwrap();
+    let o = objnav(&["sweep", sweep_s, "--dry-run", "--eval"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        stdout(&o).matches(" recorded ").count(),
+        1,
+        "{}",
+        stdout(&o)
+    );
+    let o = objnav(&["sweep", sweep_s, "--eval", "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let said = stdout(&o);
+    assert_eq!(said.matches(", skipped").count(), 1, "{said}");
+    assert!(
+        !out.join("reward.kind=binary,train.seed=1").exists(),
+        "{said}"
+    );
+    assert_eq!(said.matches("; recorded in").count(), 3, "{said}");
+
+    // The report reads the records alone.
+    let report = dir.path().join("report");
+    let o = objnav(&[
+        "report",
+        record.to_str().unwrap(),
+        "--out",
+        report.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("4 runs"), "{}", stdout(&o));
+    assert!(report.join("table1.md").is_file());
+
+    // A changed sweep file does not pass an old record off as its own.
+    let text = std::fs::read_to_string(&sweep).unwrap();
+    std::fs::write(
+        &sweep,
+        text.replace("\"eval.per_room\" = 4", "\"a3c.lr\" = 0.5"),
+    )
+    .unwrap();
+    let o = objnav(&["sweep", sweep_s, "--dry-run"]);
+    assert!(
+        stdout(&o).contains("another configuration"),
+        "{}",
+        stdout(&o)
+    );
+}
+
 #[test]
 fn train_set_overrides_any_field_and_names_a_bad_one() {
     let o = objnav(&[

@@ -35,6 +35,7 @@ pub mod grads;
 pub use nav_env::io;
 pub mod manifest;
 pub mod optim;
+pub mod record;
 pub mod rollout;
 pub mod select;
 pub mod setup;

@@ -73,6 +73,16 @@ pub struct Selection {
 }
 
 impl Selection {
+    /// Whether this selection saw a checkpoint at `episodes` or later (as its test result or
+    /// as a candidate), so that a run trained to `episodes` needs no new selection.
+    pub fn saw(&self, episodes: u64) -> bool {
+        self.test.trained_episodes >= episodes
+            || self
+                .candidates
+                .iter()
+                .any(|c| c.trained_episodes >= episodes)
+    }
+
     /// Reads `run/selection.json`, if there is one.
     ///
     /// # Errors

@@ -6,6 +6,7 @@
 //! ```toml
 //! base = "../configs/quick.toml"   # optional, relative to the sweep file; default: the defaults
 //! out = "runs/rewards"             # optional, relative to the working folder
+//! record = "results/rewards"       # optional: where finished runs' small records go
 //!
 //! [set]                            # overrides of every run
 //! "train.episodes" = 2000
@@ -14,6 +15,11 @@
 //! "reward.kind" = ["binary", "depth"]
 //! "train.seed" = [1, 2, 3]
 //! ```
+//!
+//! With `record`, every finished run's small record ([`crate::record`]) is copied to
+//! `record/<name>` after it trains (and, with `objnav sweep --eval`, after its selection),
+//! and a run whose record is complete is skipped without training, even where its run
+//! folder is missing: a sweep committed to git continues on another clone.
 //!
 //! Axes are taken in the order of their keys (alphabetical), the last varying fastest; each
 //! run's folder under `out` is named by its axis values (`reward.kind=depth,train.seed=2`).
@@ -53,6 +59,7 @@ use crate::{Error, Result};
 struct SweepFile {
     base: Option<PathBuf>,
     out: Option<PathBuf>,
+    record: Option<PathBuf>,
     #[serde(default)]
     set: BTreeMap<String, toml::Value>,
     #[serde(default)]
@@ -66,6 +73,9 @@ pub struct Sweep {
     pub base: RunConfig,
     /// The folder that holds one folder per run.
     pub out: PathBuf,
+    /// The folder of the finished runs' records (`record`, relative to the working folder),
+    /// if any.
+    pub record: Option<PathBuf>,
     /// Overrides of every run (`[set]`).
     pub set: Vec<Override>,
     /// The grid's axes, in key order: a dotted key and its values.
@@ -81,6 +91,8 @@ pub struct PlannedRun {
     pub name: String,
     /// Its run folder (`out/name`).
     pub dir: PathBuf,
+    /// Its record folder (`record/name`), when the sweep keeps records.
+    pub record: Option<PathBuf>,
     /// Its axis values.
     pub axes: Vec<Override>,
     /// Its resolved, validated configuration.
@@ -144,6 +156,7 @@ impl Sweep {
         Ok(Sweep {
             base,
             out: file.out.unwrap_or_default(),
+            record: file.record,
             set,
             axes: file.axes.into_iter().collect(),
         })
@@ -194,6 +207,7 @@ impl Sweep {
             runs.push(PlannedRun {
                 index,
                 dir: self.out.join(&name),
+                record: self.record.as_ref().map(|r| r.join(&name)),
                 name,
                 axes,
                 config,
@@ -283,16 +297,25 @@ pub enum RunStatus {
     },
     /// Trained to its planned episodes: skipped.
     Done,
+    /// Its record is complete ([`crate::record::is_done`]): skipped, and not recorded again.
+    Recorded,
 }
 
 impl PlannedRun {
-    /// Where this run stands: its folder's latest checkpoint against its planned episodes.
+    /// Where this run stands: [`RunStatus::Recorded`] when its record is complete (with a
+    /// selection that saw its final checkpoint, when `evaluated` is asked), else its folder's
+    /// latest checkpoint against its planned episodes.
     ///
     /// # Errors
-    /// [`Error::Config`] when the folder holds a run of another configuration (the sweep file
-    /// changed under it: move the folder away or restore the file); a broken checkpoint
-    /// record.
-    pub fn status(&self) -> Result<RunStatus> {
+    /// [`Error::Config`] when the folder or the record holds a run of another configuration
+    /// (the sweep file changed under it: move the folder away or restore the file); a broken
+    /// checkpoint record.
+    pub fn status(&self, evaluated: bool) -> Result<RunStatus> {
+        if let Some(record) = &self.record
+            && crate::record::is_done(record, &self.config, evaluated)?
+        {
+            return Ok(RunStatus::Recorded);
+        }
         let Some(found) = crate::checkpoint::latest(&self.dir)? else {
             return Ok(RunStatus::New);
         };
@@ -316,14 +339,18 @@ impl PlannedRun {
 
 /// Whether a saved run is the planned one: equal but for what a resume may change
 /// (the total of episodes, how often it logs and checkpoints, how many checkpoints it keeps,
-/// progress reports).
-fn same_run(saved: &RunConfig, planned: &RunConfig) -> bool {
+/// progress reports) and where the prepared scenes are cached (a cache of the same scenes
+/// anywhere gives the same run).
+pub fn same_run(saved: &RunConfig, planned: &RunConfig) -> bool {
     let mut a = saved.clone();
     a.train.episodes = planned.train.episodes;
     a.train.log_every = planned.train.log_every;
     a.train.checkpoint_every = planned.train.checkpoint_every;
     a.train.keep_checkpoints = planned.train.keep_checkpoints;
     a.train.progress = planned.train.progress;
+    a.scenes
+        .prepared_dir
+        .clone_from(&planned.scenes.prepared_dir);
     a == *planned
 }
 
@@ -414,6 +441,8 @@ mod tests {
             ("studies/adam-eps.toml", 10),
             ("studies/paper-text.toml", 80),
             ("studies/paper-reference.toml", 30),
+            ("studies/compact-text.toml", 60),
+            ("studies/compact-reference.toml", 18),
         ] {
             let runs = Sweep::load(&configs.join(file)).unwrap().runs().unwrap();
             assert_eq!(runs.len(), count, "{file}");
@@ -441,6 +470,24 @@ mod tests {
             })
             .collect();
         assert_eq!(variants.len(), 3, "{variants:?}");
+        // The compact protocol records every run where git keeps it, one record per run.
+        for (file, record) in [
+            ("studies/compact-text.toml", "results/compact-text"),
+            (
+                "studies/compact-reference.toml",
+                "results/compact-reference",
+            ),
+        ] {
+            let s = Sweep::load(&configs.join(file)).unwrap();
+            assert_eq!(s.record.as_deref(), Some(Path::new(record)), "{file}");
+            for r in s.runs().unwrap() {
+                assert_eq!(r.config.model.preset, agents::Preset::Compact);
+                assert_eq!(r.config.train.episodes, 300_000);
+                assert_eq!(r.config.eval.select, crate::config::Select::Val);
+                assert_eq!(r.config.workers() * r.config.a3c.envs_per_worker, 16);
+                assert_eq!(r.record.unwrap(), Path::new(record).join(&r.name));
+            }
+        }
     }
 
     #[test]
@@ -488,6 +535,47 @@ mod tests {
     }
 
     #[test]
+    fn a_complete_record_skips_the_run_even_without_its_folder() {
+        let dir = tempfile::tempdir().unwrap();
+        let rec = dir.path().join("results");
+        let s = Sweep {
+            out: dir.path().join("runs"),
+            ..sweep(&format!(
+                "record = {:?}\n[set]\n\"train.episodes\" = 10\n[axes]\n\"train.seed\" = [1, 2]\n",
+                rec.display().to_string()
+            ))
+        };
+        let runs = s.runs().unwrap();
+        assert_eq!(
+            runs[1].record.as_deref(),
+            Some(rec.join("train.seed=2").as_path())
+        );
+        let run = &runs[0];
+        assert_eq!(run.status(false).unwrap(), RunStatus::New);
+        // A record of the run trained to its 10 episodes, written where the sweep keeps them.
+        let from = dir.path().join("elsewhere");
+        std::fs::create_dir_all(&from).unwrap();
+        let mut moved = run.config.clone();
+        moved.scenes.prepared_dir = "/another/machine/cache".into();
+        std::fs::write(from.join("config.toml"), moved.to_toml()).unwrap();
+        let mut manifest = crate::manifest::Manifest::default();
+        manifest.sessions.push(crate::manifest::Session {
+            episodes_to: Some(10),
+            ..Default::default()
+        });
+        manifest.save(&from).unwrap();
+        crate::record::write(&from, run.record.as_ref().unwrap()).unwrap();
+        assert!(!run.dir.exists());
+        assert_eq!(run.status(false).unwrap(), RunStatus::Recorded);
+        assert_eq!(
+            run.status(true).unwrap(),
+            RunStatus::New,
+            "not evaluated yet"
+        );
+        assert_eq!(runs[1].status(false).unwrap(), RunStatus::New);
+    }
+
+    #[test]
     fn a_sweep_without_axes_is_its_base() {
         let runs = sweep("").runs().unwrap();
         assert_eq!(runs.len(), 1);
@@ -503,7 +591,7 @@ mod tests {
             ..sweep("[axes]\n\"train.seed\" = [1]\n")
         };
         let run = &s.runs().unwrap()[0];
-        assert_eq!(run.status().unwrap(), RunStatus::New);
+        assert_eq!(run.status(false).unwrap(), RunStatus::New);
         let ckpt = run.dir.join("checkpoints");
         std::fs::create_dir_all(ckpt.join("ep-10")).unwrap();
         let latest = crate::checkpoint::Latest {
@@ -519,19 +607,19 @@ mod tests {
         )
         .unwrap();
         std::fs::write(run.dir.join("config.toml"), run.config.to_toml()).unwrap();
-        let status = run.status();
+        let status = run.status(false);
         assert!(
             matches!(status, Ok(RunStatus::Partial { episodes: 10 })),
             "{status:?}"
         );
         let mut done = run.clone();
         done.config.train.episodes = 10;
-        assert_eq!(done.status().unwrap(), RunStatus::Done);
+        assert_eq!(done.status(false).unwrap(), RunStatus::Done);
         let mut other = run.clone();
         other.config.train.seed = 2;
         assert!(
             other
-                .status()
+                .status(false)
                 .unwrap_err()
                 .to_string()
                 .contains("another configuration")
