@@ -428,27 +428,6 @@ fn fmt_value(y: f64) -> String {
     }
 }
 
-/// The data range of a panel, padded by 5 % (and widened when flat).
-fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = values
-        .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-            (a.min(v), b.max(v))
-        });
-    if lo > hi {
-        return (0.0, 1.0);
-    }
-    let pad = if hi - lo > 1e-9 * hi.abs().max(lo.abs()) {
-        0.05 * (hi - lo)
-    } else if lo == 0.0 {
-        // A term the run's reward never pays: a flat zero line in a ±1 frame.
-        1.0
-    } else {
-        0.1 * lo.abs()
-    };
-    (lo - pad, hi + pad)
-}
-
 fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     fig: &Figure,
@@ -463,10 +442,10 @@ where
     let many = fig.panels.len() > 1;
     for (k, ((area, p), curves)) in areas.iter().zip(&fig.panels).zip(curves).enumerate() {
         let points = || curves.iter().flat_map(|c| c.runs.iter().flatten());
-        let (x0, x1) = range(points().map(|p| p.0));
+        let (x0, x1) = study::plot::range(points().map(|p| p.0));
         let (x0, x1) = (x0.max(0.0), x1);
         let (y0, y1) = p.y_range.unwrap_or_else(|| {
-            range(
+            study::plot::range(
                 points().map(|p| p.1).chain(
                     curves
                         .iter()

@@ -159,7 +159,10 @@ pub const COLORS: [RGBColor; 10] = [
     RGBColor(23, 190, 207),
 ];
 
-fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+/// A padded axis range over the finite `values`: 5 % of the span on each side; a flat series
+/// gets a frame of ±10 % of its value, or ±1 around zero (a term a run never pays); no finite
+/// value gives `(0, 1)`. Shared by `objnav report` and `objnav plot`.
+pub fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values
         .filter(|v| v.is_finite())
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
@@ -168,7 +171,13 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     if lo > hi {
         return (0.0, 1.0);
     }
-    let pad = if hi > lo { 0.05 * (hi - lo) } else { 1.0 };
+    let pad = if hi - lo > 1e-9 * hi.abs().max(lo.abs()) {
+        0.05 * (hi - lo)
+    } else if lo == 0.0 {
+        1.0
+    } else {
+        0.1 * lo.abs()
+    };
     (lo - pad, hi + pad)
 }
 
@@ -321,6 +330,22 @@ mod tests {
     use crate::study::build;
     use crate::study::tests::run;
     use crate::views::LogPoint;
+
+    #[test]
+    fn axis_ranges_pad_the_span_and_frame_a_flat_series() {
+        let close = |a: (f64, f64), b: (f64, f64)| {
+            assert!(
+                (a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12,
+                "{a:?} {b:?}"
+            );
+        };
+        close(range([0.0, 10.0].into_iter()), (-0.5, 10.5));
+        close(range([0.0, 0.0].into_iter()), (-1.0, 1.0));
+        // A near-flat non-zero series is framed by its size, not by its tiny span.
+        close(range([2.0, 2.0 + 1e-12].into_iter()), (1.8, 2.2 + 1e-12));
+        close(range([f64::NAN].into_iter()), (0.0, 1.0));
+        close(range(std::iter::empty()), (0.0, 1.0));
+    }
 
     #[test]
     fn bands_cover_the_common_episodes() {

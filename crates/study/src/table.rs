@@ -174,15 +174,20 @@ fn rows(t: &Table, metric: Metric, baselines: &[BaselineResult]) -> Vec<Row> {
     out
 }
 
+/// A cell's number: the mean for a baseline row (one evaluation), mean (std) otherwise.
+fn cell_text(s: &Shown, baseline: bool) -> String {
+    if baseline {
+        format!("{:.1}", s.stats.mean)
+    } else {
+        mean_std(&s.stats)
+    }
+}
+
 fn md_cell(s: &Option<Shown>, baseline: bool) -> String {
     let Some(s) = s else {
         return "—".to_owned();
     };
-    let mut text = if baseline {
-        format!("{:.1}", s.stats.mean)
-    } else {
-        mean_std(&s.stats)
-    };
+    let mut text = cell_text(s, baseline);
     if s.bold {
         text = format!("**{text}**");
     }
@@ -407,11 +412,7 @@ pub fn latex(t: &Table, metric: Metric, baselines: &[BaselineResult]) -> String 
             let text = match c {
                 None => "--".to_owned(),
                 Some(shown) => {
-                    let mut text = if row.baseline {
-                        format!("{:.1}", shown.stats.mean)
-                    } else {
-                        mean_std(&shown.stats)
-                    };
+                    let mut text = cell_text(shown, row.baseline);
                     if shown.bold {
                         text = format!("\\textbf{{{text}}}");
                     }
