@@ -443,6 +443,10 @@ mod tests {
             ("studies/paper-reference.toml", 30),
             ("studies/compact-text.toml", 60),
             ("studies/compact-reference.toml", 18),
+            ("studies/reward-scale-text.toml", 4),
+            ("studies/reward-scale-code.toml", 4),
+            ("studies/reward-scale-binary.toml", 3),
+            ("studies/reward-scale-seeds.toml", 4),
         ] {
             let runs = Sweep::load(&configs.join(file)).unwrap().runs().unwrap();
             assert_eq!(runs.len(), count, "{file}");
