@@ -5,8 +5,8 @@
 //!   `sh` blocks of its document, in one scratch folder per document (state carries from
 //!   block to block, as in a notebook). `objnav` is the binary this test was built with;
 //!   `cargo run [--release] -p objnav -- ARGS` runs it too, and the other cargo commands
-//!   (`cargo test`, `cargo bench`, …) are left to `.ci/run`, which runs them. `configs/` is
-//!   the repository's.
+//!   (`cargo test`, `cargo bench`, …) are left to `.ci/run`, which runs them. `configs/`,
+//!   `results/` and `scripts/` are the repository's (read them, never write into them).
 //! - A block tagged `sh no_run` holds study-scale commands (hours of work): each `objnav`
 //!   line in it is checked, not run. `objnav train` lines (other than `--resume`) resolve
 //!   their whole configuration with `--print-config`; the others are parsed with `--help`
@@ -206,7 +206,9 @@ exit 1
 /// Runs one document's `sh` blocks in order in `scratch`; the failures.
 fn run_blocks(doc: &Path, blocks: &[Block], scratch: &Path, path: &str) -> Vec<String> {
     std::fs::create_dir_all(scratch).unwrap();
-    symlink(root().join("configs"), scratch.join("configs")).unwrap();
+    for shared in ["configs", "results", "scripts"] {
+        symlink(root().join(shared), scratch.join(shared)).unwrap();
+    }
     let mut failures = Vec::new();
     for b in blocks.iter().filter(|b| b.mode == Mode::Run) {
         let t = std::time::Instant::now();
