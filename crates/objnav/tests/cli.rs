@@ -402,6 +402,137 @@ fn a_sweep_trains_its_grid_skips_what_is_done_and_writes_a_slurm_array() {
     assert!(stderr(&o).contains("lrr"), "{}", stderr(&o));
 }
 
+/// A run folder has one owner: a second `train` or a `--resume` while the first trains is
+/// refused before it writes anything, and the first run ends intact and resumable.
+#[test]
+fn a_second_process_on_a_training_run_folder_is_refused_and_the_first_is_unharmed() {
+    let dir = tempfile::tempdir().unwrap();
+    let quick = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/quick.toml");
+    let run = dir.path().join("run");
+    let run_s = run.to_str().unwrap();
+    let prepared = dir.path().join("prepared");
+    let common = [
+        "--config",
+        quick,
+        "--prepared",
+        prepared.to_str().unwrap(),
+        "--quiet",
+    ];
+    // Prepare the room first, so the training below starts at once.
+    let o = objnav(
+        &[
+            &[
+                "train",
+                "--out",
+                dir.path().join("warm").to_str().unwrap(),
+                "--episodes",
+                "20",
+            ][..],
+            &common[..],
+        ]
+        .concat(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut first = Command::new(env!("CARGO_BIN_EXE_objnav"))
+        .args(
+            [
+                &[
+                    "train",
+                    "--out",
+                    run_s,
+                    "--episodes",
+                    "40000",
+                    "--checkpoint-every",
+                    "1000",
+                ][..],
+                &common[..],
+            ]
+            .concat(),
+        )
+        .env("RUST_BACKTRACE", "0")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let latest = run.join("checkpoints/latest.json");
+    for _ in 0..3000 {
+        if latest.is_file() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert!(latest.is_file(), "the first run never wrote a checkpoint");
+    let config_before = std::fs::read_to_string(run.join("config.toml")).unwrap();
+
+    let o = objnav(
+        &[
+            &[
+                "train",
+                "--out",
+                run_s,
+                "--episodes",
+                "10",
+                "--set",
+                "train.seed=9",
+            ][..],
+            &common[..],
+        ]
+        .concat(),
+    );
+    assert!(!o.status.success());
+    let o2 = objnav(&["train", "--resume", "--out", run_s, "--quiet"]);
+    // 40,000 episodes take the first run about 20 s; were it done already, a resume is fine.
+    if first.try_wait().unwrap().is_none() {
+        assert!(!o2.status.success());
+        // Refused for the owner, or (had it checkpointed first) for the run it holds.
+        let e = stderr(&o);
+        assert!(
+            e.contains("already holds a run") || e.contains("in use by another objnav session"),
+            "{e}"
+        );
+        let e = stderr(&o2);
+        assert!(
+            e.contains("in use by another objnav session") && e.contains("process "),
+            "{e}"
+        );
+    }
+    assert_eq!(
+        std::fs::read_to_string(run.join("config.toml")).unwrap(),
+        config_before
+    );
+
+    let out = first.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let log = std::fs::read_to_string(run.join("train.jsonl")).unwrap();
+    let episodes: Vec<u64> = log
+        .lines()
+        .map(|l| {
+            serde_json::from_str::<serde_json::Value>(l).unwrap()["episodes"]
+                .as_u64()
+                .unwrap()
+        })
+        .collect();
+    assert!(
+        !episodes.is_empty() && episodes.windows(2).all(|w| w[0] < w[1]),
+        "{episodes:?}"
+    );
+    // Free again once the owner has ended.
+    let o = objnav(&[
+        "train",
+        "--resume",
+        "--out",
+        run_s,
+        "--episodes",
+        "41000",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
 /// A sweep with `record` leaves each finished run's small record, which a clone without the
 /// run folders skips and `objnav report` reads.
 #[test]

@@ -21,6 +21,19 @@ pub enum Error {
         path = .0.display()
     )]
     NotARun(PathBuf),
+    /// Another process owns the run folder (it trains or resumes it): a run folder has one
+    /// owner at a time ([`crate::lock`]).
+    #[error(
+        "{}: in use by another objnav session ({holder}); wait for it to end or stop it: a run \
+         folder is trained by one process at a time",
+        run.display()
+    )]
+    Busy {
+        /// The run folder.
+        run: PathBuf,
+        /// What its lock file says of the holder (process id, start, command line).
+        holder: String,
+    },
     /// The configuration is invalid.
     #[error("invalid configuration: {0}")]
     Config(String),

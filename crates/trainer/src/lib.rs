@@ -33,6 +33,7 @@ mod error;
 pub mod eval;
 pub mod grads;
 pub use nav_env::io;
+pub mod lock;
 pub mod manifest;
 pub mod optim;
 pub mod record;

@@ -293,7 +293,24 @@ fn run(
     let resume = state.is_some();
     // Opened before anything is written, so a missing backend leaves no run folder behind.
     let device = provenance.compute.device()?;
-    std::fs::create_dir_all(out).map_err(Error::io(out))?;
+    // One owner per run folder, before anything is written (crate::lock); held to the end.
+    let command_line = if provenance.command_line.is_empty() {
+        std::env::args().collect()
+    } else {
+        provenance.command_line.clone()
+    };
+    let _lock = crate::lock::RunLock::acquire(out, &command_line)?;
+    if let Some(s) = &state {
+        // Another process may have checkpointed between the caller's look and the lock.
+        let now = checkpoint::latest(out)?.map(|f| f.state.episodes);
+        if now != Some(s.state.episodes) {
+            return Err(Error::Checkpoint(format!(
+                "{}: the latest checkpoint changed while the resume started (another process \
+                 trained it meanwhile); resume again",
+                out.display()
+            )));
+        }
+    }
     write_atomic(&out.join("config.toml"), cfg.to_toml().as_bytes())?;
     let from = state.as_ref().map_or(0, |s| s.state.episodes);
     // As `run_session` counts them: this invocation's resume included.
