@@ -168,30 +168,68 @@ pub fn save_keeping(
     Ok(dir)
 }
 
-/// The latest checkpoint of run `run`, if any.
+/// The latest checkpoint of run `run`, if any: the folder `latest.json` names, or, when
+/// that file is missing, unreadable, names anything but a folder of its own `checkpoints/`
+/// (an absolute path, `..`, a hidden temporary folder) or a folder that is not a complete
+/// checkpoint, the newest complete `ep-*` folder. A checkpoint folder is complete when its
+/// `state.json` reads (a folder gets its name only once every file is written); the counters
+/// come from that `state.json`, never from `latest.json`.
 ///
 /// # Errors
-/// [`Error::Checkpoint`] when `latest.json` exists but is unreadable or names a missing folder.
+/// [`Error::Io`] when `checkpoints/` cannot be listed.
 pub fn latest(run: &Path) -> Result<Option<Found>> {
-    let path = run.join("checkpoints").join("latest.json");
-    if !path.exists() {
-        return Ok(None);
+    let root = run.join("checkpoints");
+    let named = std::fs::read_to_string(root.join("latest.json"))
+        .ok()
+        .and_then(|text| serde_json::from_str::<Latest>(&text).ok())
+        .filter(|l| is_checkpoint_name(&l.dir))
+        .and_then(|l| complete(&root.join(&l.dir)));
+    if named.is_some() {
+        return Ok(named);
     }
-    let text = std::fs::read_to_string(&path).map_err(Error::io(&path))?;
-    let l: Latest = serde_json::from_str(&text)
-        .map_err(|e| Error::Checkpoint(format!("{}: {e}", path.display())))?;
-    let dir = run.join("checkpoints").join(&l.dir);
-    if !dir.is_dir() {
-        return Err(Error::Checkpoint(format!(
-            "{} names {}, which does not exist",
-            path.display(),
-            dir.display()
-        )));
+    newest_complete(&root)
+}
+
+/// Whether `name` is the name of a checkpoint folder: `ep-` and a child name (no separator,
+/// no `..`), never a hidden temporary folder.
+fn is_checkpoint_name(name: &str) -> bool {
+    name.starts_with("ep-") && !name.contains(['/', '\\']) && name != "." && name != ".."
+}
+
+/// The checkpoint in `dir` with the counters of its `state.json`, if that file reads.
+fn complete(dir: &Path) -> Option<Found> {
+    let text = std::fs::read_to_string(dir.join("state.json")).ok()?;
+    let state: TrainState = serde_json::from_str(&text).ok()?;
+    Some(Found {
+        dir: dir.to_owned(),
+        state,
+    })
+}
+
+/// The complete `ep-*` folder with the most episodes (then the last name) in `root`.
+fn newest_complete(root: &Path) -> Result<Option<Found>> {
+    let entries = match std::fs::read_dir(root) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(Error::io(root)(e)),
+    };
+    let mut best: Option<Found> = None;
+    for e in entries.filter_map(std::result::Result::ok) {
+        let name = e.file_name();
+        let Some(name) = name.to_str() else { continue };
+        if !is_checkpoint_name(name) || !e.path().is_dir() {
+            continue;
+        }
+        if let Some(f) = complete(&e.path()) {
+            let newer = best
+                .as_ref()
+                .is_none_or(|b| (f.state.episodes, &f.dir) > (b.state.episodes, &b.dir));
+            if newer {
+                best = Some(f);
+            }
+        }
     }
-    Ok(Some(Found {
-        dir,
-        state: l.state,
-    }))
+    Ok(best)
 }
 
 /// Loads a checkpoint's model (onto `device`), optimiser and counters.
@@ -361,13 +399,59 @@ mod tests {
     }
 
     #[test]
-    fn a_broken_latest_pointer_is_a_clear_error() {
+    fn a_lost_or_broken_latest_pointer_falls_back_to_the_newest_complete_checkpoint() {
         let dir = tempfile::tempdir().unwrap();
-        std::fs::create_dir_all(dir.path().join("checkpoints")).unwrap();
-        std::fs::write(dir.path().join("checkpoints/latest.json"), r#"{"dir": "ep-1", "state": {"episodes": 1, "frames": 0, "updates": 0, "resumes": 0, "recent_success": 0.0}}"#).unwrap();
-        let err = latest(dir.path()).unwrap_err().to_string();
-        assert!(err.contains("does not exist"), "{err}");
-        std::fs::write(dir.path().join("checkpoints/latest.json"), "{").unwrap();
-        assert!(latest(dir.path()).is_err());
+        let root = dir.path().join("checkpoints");
+        let put = |name: &str, episodes: u64| {
+            std::fs::create_dir_all(root.join(name)).unwrap();
+            let state = TrainState {
+                episodes,
+                ..TrainState::default()
+            };
+            std::fs::write(
+                root.join(name).join("state.json"),
+                serde_json::to_string(&state).unwrap(),
+            )
+            .unwrap();
+        };
+        assert_eq!(latest(dir.path()).unwrap(), None, "no checkpoints/ at all");
+        put("ep-000000010", 10);
+        put("ep-000000020", 20);
+        // A half-written save and a folder whose state.json is cut short are not candidates.
+        put(".ep-000000030.tmp", 30);
+        std::fs::create_dir_all(root.join("ep-000000040")).unwrap();
+        std::fs::write(root.join("ep-000000040/state.json"), "{\"episodes\": 4").unwrap();
+        let newest = |d: &Path| latest(d).unwrap().unwrap();
+        assert_eq!(newest(dir.path()).state.episodes, 20, "latest.json missing");
+        let pointer = |dir_name: &str, episodes: u64| {
+            let l = serde_json::json!({"dir": dir_name, "state": TrainState { episodes, ..TrainState::default() }});
+            std::fs::write(root.join("latest.json"), l.to_string()).unwrap();
+        };
+        pointer("ep-000000010", 10);
+        assert_eq!(
+            newest(dir.path()).state.episodes,
+            10,
+            "a valid pointer is followed"
+        );
+        // Its counters come from the checkpoint, not from the pointer.
+        pointer("ep-000000010", 999_999);
+        assert_eq!(newest(dir.path()).state.episodes, 10);
+        // Pointers out of the folder, to missing or broken folders, or unreadable: the scan.
+        let other = tempfile::tempdir().unwrap();
+        std::fs::create_dir_all(other.path().join("ep-000000099")).unwrap();
+        for bad in [
+            other.path().join("ep-000000099").display().to_string(),
+            "../../elsewhere/ep-000000099".to_owned(),
+            "ep-000000001".to_owned(),
+            "ep-000000040".to_owned(),
+            ".ep-000000030.tmp".to_owned(),
+        ] {
+            pointer(&bad, 99);
+            let f = newest(dir.path());
+            assert_eq!(f.state.episodes, 20, "{bad}");
+            assert!(f.dir.starts_with(&root), "{bad}");
+        }
+        std::fs::write(root.join("latest.json"), "{").unwrap();
+        assert_eq!(newest(dir.path()).state.episodes, 20);
     }
 }

@@ -610,6 +610,11 @@ mod tests {
             serde_json::to_string(&latest).unwrap(),
         )
         .unwrap();
+        std::fs::write(
+            ckpt.join("ep-10/state.json"),
+            serde_json::to_string(&latest.state).unwrap(),
+        )
+        .unwrap();
         std::fs::write(run.dir.join("config.toml"), run.config.to_toml()).unwrap();
         let status = run.status(false);
         assert!(
