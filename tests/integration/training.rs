@@ -116,7 +116,23 @@ fn a_killed_run_resumes_from_its_last_checkpoint() {
             .to_string()
             .contains("--resume")
     );
+    // What a kill during a write leaves: temporary files of a process that no longer runs.
+    let mut child = std::process::Command::new("true").spawn().unwrap();
+    let dead = child.id();
+    child.wait().unwrap();
+    let stale = [
+        ckpts.join(format!(".latest.json.tmp{dead}")),
+        run.join(format!(".manifest.json.tmp{dead}")),
+    ];
+    for f in &stale {
+        std::fs::write(f, b"half").unwrap();
+    }
     let report = resume(data(), &run, None, &Silent).unwrap();
+    if scene_core::temp::process_alive(dead) == Some(false) {
+        for f in &stale {
+            assert!(!f.exists(), "{} was left behind", f.display());
+        }
+    }
     assert!(report.episodes >= 3000);
     assert!(report.updates > found.state.updates);
     let last = trainer::checkpoint::latest(&run).unwrap().unwrap();

@@ -41,6 +41,7 @@ mod scene;
 #[cfg(feature = "test-support")]
 pub mod strategies;
 mod target;
+pub mod temp;
 
 pub use error::{Error, Result};
 pub use geometry::{Aabb, Obb};

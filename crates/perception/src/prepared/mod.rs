@@ -234,7 +234,13 @@ impl PreparedScene {
         cfg: &PerceptionConfig,
         progress: &dyn Progress,
     ) -> Result<(Self, Provenance)> {
-        let path = dir.join(Self::file_name(&scene.name, cfg));
+        let name = Self::file_name(&scene.name, cfg);
+        let path = dir.join(&name);
+        // The temporary files of earlier, killed writes of this file (a live writer's stay).
+        scene_core::temp::remove_stale(dir, &name).map_err(|source| Error::Io {
+            path: dir.to_owned(),
+            source,
+        })?;
         let provenance = match Self::read_checked(&path, scene, vocab, cfg) {
             Ok(p) => {
                 progress.advance(p.len() as u64, &scene.name);
@@ -247,6 +253,7 @@ impl PreparedScene {
             path: dir.to_owned(),
             source,
         })?;
+
         p.write(&path)?;
         Ok((p, provenance))
     }

@@ -300,6 +300,10 @@ fn run(
         provenance.command_line.clone()
     };
     let _lock = crate::lock::RunLock::acquire(out, &command_line)?;
+    // What killed sessions of this run left half-written (the owner's lock makes them stale).
+    for dir in [out.to_owned(), out.join("checkpoints")] {
+        scene_core::temp::remove_stale(&dir, "").map_err(Error::io(&dir))?;
+    }
     if let Some(s) = &state {
         // Another process may have checkpointed between the caller's look and the lock.
         let now = checkpoint::latest(out)?.map(|f| f.state.episodes);
