@@ -122,8 +122,8 @@ pub fn read_meta(path: &Path) -> Result<CheckpointMeta> {
 /// Loads a checkpoint onto `device` (plain or autodiff), building the model from its sidecar.
 ///
 /// # Errors
-/// As [`read_meta`]; [`Error::Checkpoint`] when the weights are missing or do not match the
-/// sidecar's configuration (names or shapes).
+/// As [`read_meta`]; [`Error::Checkpoint`] when the weights are missing, do not match the
+/// sidecar's configuration (names or shapes) or are not all finite.
 pub fn load(path: &Path, device: &Device) -> Result<(AnyModel, CheckpointMeta)> {
     let meta = read_meta(path)?;
     let shell = meta.config.init_without_priors(device);
@@ -148,6 +148,14 @@ pub fn load(path: &Path, device: &Device) -> Result<(AnyModel, CheckpointMeta)> 
                 model.num_params(),
                 meta.num_params
             ),
+        });
+    }
+    if !crate::all_finite(&model) {
+        return Err(Error::Checkpoint {
+            path: weights,
+            reason: "holds NaN or infinite weights (objnav never writes such a checkpoint, so \
+                     the file is corrupt)"
+                .into(),
         });
     }
     Ok((model, meta))

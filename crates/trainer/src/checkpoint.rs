@@ -396,6 +396,23 @@ mod tests {
         assert!(matches!(err, Error::Diverged(_)), "{err}");
         assert_eq!(latest(dir.path()).unwrap().unwrap().dir, second);
         assert!(!dir.path().join("checkpoints/ep-000000009").exists());
+
+        // A checkpoint whose weights are NaN (written around the check, as corruption would)
+        // is refused when loaded, with the file named.
+        let bad = dir.path().join("checkpoints/ep-000000009");
+        std::fs::create_dir_all(&bad).unwrap();
+        agents::checkpoint::save(&broken, &bad.join("model")).unwrap();
+        let found = Found {
+            dir: bad.clone(),
+            state: later,
+        };
+        let mut a3c = cfg.clone();
+        a3c.model.kind = ModelKind::A3c;
+        let Err(err) = load(&found, &dev, &a3c) else {
+            panic!("a NaN checkpoint loaded");
+        };
+        let err = err.to_string();
+        assert!(err.contains("NaN") && err.contains("ep-000000009"), "{err}");
     }
 
     #[test]
