@@ -94,7 +94,7 @@ mod tests {
             format!("a.prep.tmp{dead}"),
             format!("b.prep.tmp{dead}"),
             format!("a.prep.tmp{me}"),
-            format!(".ep-1.tmp"),
+            ".ep-1.tmp".to_owned(),
             "a.prep".to_owned(),
         ] {
             put(&n);

@@ -9,7 +9,7 @@
 //! scores. A record of a compact run is a few hundred KB at most (docs/EXPERIMENTS.md,
 //! "Records").
 //!
-//! [`write`] copies the files into the record folder, each atomically, `selection.json` last;
+//! [`write()`] copies the files into the record folder, each atomically, `selection.json` last;
 //! [`is_done`] says whether a record holds the planned run, trained to its planned episodes
 //! (and evaluated, when the sweep evaluates).
 //!
@@ -34,7 +34,7 @@ use crate::{Error, Result};
 /// The files copied as they are, in the order written (`selection.json` comes after them).
 pub const COPIED: [&str; 3] = ["config.toml", "manifest.json", "train.jsonl"];
 
-/// What [`write`] wrote.
+/// What [`write()`] wrote.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Written {
     /// The files written, relative to the record folder, in order.
