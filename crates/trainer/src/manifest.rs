@@ -45,6 +45,17 @@ pub struct Provenance {
     pub compute: crate::compute::Compute,
 }
 
+impl Provenance {
+    /// The command line to record: the given one, or this process's when none was given.
+    pub fn command_line(&self) -> Vec<String> {
+        if self.command_line.is_empty() {
+            std::env::args().collect()
+        } else {
+            self.command_line.clone()
+        }
+    }
+}
+
 /// `RUN/manifest.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -219,11 +230,7 @@ impl Manifest {
     /// Starts a session: updates the run-wide fields to this invocation's and appends an open
     /// session (no end).
     pub fn begin(&mut self, s: SessionStart<'_>) {
-        let command_line = if s.provenance.command_line.is_empty() {
-            std::env::args().collect()
-        } else {
-            s.provenance.command_line.clone()
-        };
+        let command_line = s.provenance.command_line();
         let now = rfc3339(SystemTime::now());
         self.format = MANIFEST_FORMAT.to_owned();
         self.version = MANIFEST_VERSION;

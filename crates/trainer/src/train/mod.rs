@@ -294,12 +294,7 @@ fn run(
     // Opened before anything is written, so a missing backend leaves no run folder behind.
     let device = provenance.compute.device()?;
     // One owner per run folder, before anything is written (crate::lock); held to the end.
-    let command_line = if provenance.command_line.is_empty() {
-        std::env::args().collect()
-    } else {
-        provenance.command_line.clone()
-    };
-    let _lock = crate::lock::RunLock::acquire(out, &command_line)?;
+    let _lock = crate::lock::RunLock::acquire(out, &provenance.command_line())?;
     // What killed sessions of this run left half-written (the owner's lock makes them stale).
     for dir in [out.to_owned(), out.join("checkpoints")] {
         scene_core::temp::remove_stale(&dir, "").map_err(Error::io(&dir))?;
