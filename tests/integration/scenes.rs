@@ -32,6 +32,31 @@ fn every_scene_loads_with_a_sane_grid() {
     }
 }
 
+/// The plausibility bounds of scene-core's loader are generous against the real rooms: every
+/// real floor side and object size is at most a quarter of its bound, every overhang a fifth, so a
+/// user's own larger room still loads.
+#[test]
+fn real_scenes_lie_well_inside_the_bounds() {
+    let (mut side, mut size, mut overhang) = (0f32, 0f32, 0f32);
+    for s in all_scenes() {
+        let f = s.floor_box();
+        side = side.max(f.size.x).max(f.size.z);
+        for o in &s.objects {
+            size = size.max(o.aabb.size.max());
+            let (lo, hi) = (o.aabb.min(), o.aabb.max());
+            overhang = overhang
+                .max(f.min().x - lo.x)
+                .max(hi.x - f.max().x)
+                .max(f.min().z - lo.z)
+                .max(hi.z - f.max().z);
+        }
+    }
+    // Measured: 10.9 m, 10.9 m (FloorPlan227's floor), 0.43 m (FloorPlan30's mirror).
+    assert!(side <= scene_core::MAX_FLOOR_SIDE / 4.0, "{side}");
+    assert!(size <= scene_core::MAX_OBJECT_SIZE / 4.0, "{size}");
+    assert!(overhang <= scene_core::OBJECT_MARGIN / 5.0, "{overhang}");
+}
+
 #[test]
 fn object_counts_and_types_match_the_data_readme() {
     let scenes = all_scenes();

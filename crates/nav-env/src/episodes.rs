@@ -365,6 +365,10 @@ fn reachable_start(
     )))
 }
 
+/// The most episodes per room type [`generate`] makes (four room types: 400,000 episodes, about
+/// 100 MB as JSON); a larger count is an error before anything is allocated.
+pub const MAX_PER_ROOM: usize = 100_000;
+
 /// Generates a fixed evaluation set: `per_room` episodes for each room type, spread
 /// round-robin over the part's scenes; per episode a target drawn uniformly among the room's
 /// targets present (an instance of one of its types visible from somewhere) in the scene, and
@@ -375,8 +379,9 @@ fn reachable_start(
 /// so every episode can be solved.
 ///
 /// # Errors
-/// [`Error::Episodes`] when a room type has no usable scene in `tasks`, or when 10,000 draws
-/// found no start from which an episode's target is reachable (named with its scene).
+/// [`Error::Episodes`] when `per_room` exceeds [`MAX_PER_ROOM`], when a room type has no
+/// usable scene in `tasks`, or when 10,000 draws found no start from which an episode's target
+/// is reachable (named with its scene).
 pub fn generate(
     tasks: &[SceneTask],
     targets: &dyn Targets,
@@ -385,6 +390,11 @@ pub fn generate(
     per_room: usize,
     seed: u64,
 ) -> Result<EpisodeSet> {
+    if per_room > MAX_PER_ROOM {
+        return Err(Error::Episodes(format!(
+            "{per_room} episodes per room type: at most {MAX_PER_ROOM}"
+        )));
+    }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut episodes = Vec::with_capacity(per_room * 4);
     for room in RoomType::ALL {
@@ -579,6 +589,13 @@ mod tests {
             generate(&tasks, &targets, Split::Paper, SplitPart::Test, 10, 10).unwrap(),
             set
         );
+        // A huge count is an error before anything is allocated.
+        for n in [MAX_PER_ROOM + 1, usize::MAX] {
+            let e = generate(&tasks, &targets, Split::Paper, SplitPart::Test, n, 10)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("at most 100000"), "{e}");
+        }
     }
 
     /// SAVN-style bedrooms: the target `Lamp` stands for desk and floor lamps.

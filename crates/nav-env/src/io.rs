@@ -1,7 +1,6 @@
 //! Atomic file writes (a temporary file beside the target, then a rename), and reads and
 //! removals of files that may not exist.
 
-use std::io::Write as _;
 use std::path::Path;
 
 use crate::{Error, Result};
@@ -12,22 +11,7 @@ use crate::{Error, Result};
 /// # Errors
 /// [`Error::Io`] naming the file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let io = Error::io(path);
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).map_err(io)?;
-    let name = path
-        .file_name()
-        .map_or_else(|| "file".into(), |n| n.to_string_lossy().into_owned());
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    {
-        let mut f = std::fs::File::create(&tmp).map_err(io)?;
-        f.write_all(bytes).map_err(io)?;
-        f.sync_all().map_err(io)?;
-    }
-    std::fs::rename(&tmp, path).map_err(io)
+    scene_core::temp::write_atomic(path, bytes).map_err(Error::io(path))
 }
 
 /// The text of `path`, or `None` when there is no such file.

@@ -64,7 +64,7 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
         |f| f.to_string_lossy().into_owned(),
     );
     let img = crate::map::draw_episode(&scene, result, args.episode, &source)?;
-    img.save(&args.png)
+    perception::png::save_png(&img, &args.png)
         .with_context(|| format!("cannot write {}", args.png.display()))?;
     writeln!(
         std::io::stdout().lock(),

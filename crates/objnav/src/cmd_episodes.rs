@@ -51,7 +51,12 @@ pub(crate) struct Args {
 /// Runs `objnav episodes`.
 pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
     let data = data.get()?;
-    anyhow::ensure!(args.per_room > 0, "--per-room must be at least 1");
+    let max = nav_env::episodes::MAX_PER_ROOM;
+    anyhow::ensure!(
+        (1..=max).contains(&args.per_room),
+        "--per-room {}: must lie in 1..={max} (at most {max} episodes per room type)",
+        args.per_room
+    );
     let targets = args.targets;
     let scenes: Vec<SceneId> = if args.scenes.is_empty() {
         args.split.scenes(args.part, None)

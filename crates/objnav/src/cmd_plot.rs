@@ -206,7 +206,8 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
             &curves,
         )
         .with_context(|| format!("cannot draw {}", svg.display()))?;
-        std::fs::write(&svg, text).with_context(|| format!("cannot write {}", svg.display()))?;
+        scene_core::temp::write_atomic(&svg, text.as_bytes())
+            .with_context(|| format!("cannot write {}", svg.display()))?;
         writeln!(stdout, "wrote {} and {}", png.display(), svg.display())?;
     }
     Ok(())
@@ -216,13 +217,10 @@ pub(crate) fn run(args: Args) -> anyhow::Result<()> {
 fn write_png(path: &Path, rgb: &[u8], (w, h): (u32, u32)) -> anyhow::Result<()> {
     use image::ImageEncoder as _;
     use image::codecs::png::{CompressionType, FilterType, PngEncoder};
-    let file = std::io::BufWriter::new(std::fs::File::create(path)?);
-    PngEncoder::new_with_quality(file, CompressionType::Best, FilterType::Adaptive).write_image(
-        rgb,
-        w,
-        h,
-        image::ExtendedColorType::Rgb8,
-    )?;
+    let mut bytes = Vec::new();
+    PngEncoder::new_with_quality(&mut bytes, CompressionType::Best, FilterType::Adaptive)
+        .write_image(rgb, w, h, image::ExtendedColorType::Rgb8)?;
+    scene_core::temp::write_atomic(path, &bytes)?;
     Ok(())
 }
 

@@ -158,7 +158,8 @@ fn compute_baseline(
     };
     let path = dir.join(format!("{}-{label}-set{}.json", need.policy, need.set_hash));
     let text = serde_json::to_string_pretty(&report)?;
-    std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))?;
+    scene_core::temp::write_atomic(&path, text.as_bytes())
+        .with_context(|| format!("cannot write {}", path.display()))?;
     Ok(path)
 }
 

@@ -197,8 +197,17 @@ fn one_run(
             )
         }
         RunStatus::New => {
-            let r = trainer::train::train_with(&cfg, data, &run.dir, &provenance, &progress)
-                .with_context(|| format!("training into {}", run.dir.display()))?;
+            // `status` saw no checkpoint and, where the folder holds a run, the planned one:
+            // what a killed first session left there is started over.
+            let r = trainer::train::train_with(
+                &cfg,
+                data,
+                &run.dir,
+                &provenance,
+                trainer::train::Existing::Overwrite,
+                &progress,
+            )
+            .with_context(|| format!("training into {}", run.dir.display()))?;
             format!(
                 "trained {} episodes in {:.0} s ({:.0} steps/s)",
                 r.episodes, r.seconds, r.steps_per_second

@@ -62,6 +62,10 @@ pub(crate) struct Args {
     /// --episodes may raise the total, and --log-every, --checkpoint-every and --quiet apply).
     #[arg(long)]
     resume: bool,
+    /// Start over in a --out that holds a run (its checkpoints, log and results are deleted);
+    /// without it, train refuses any --out that is not empty.
+    #[arg(long, conflicts_with = "resume")]
+    overwrite: bool,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -228,6 +232,11 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
             data,
             &out_dir,
             &provenance(data, args.device),
+            if args.overwrite {
+                trainer::train::Existing::Overwrite
+            } else {
+                trainer::train::Existing::Refuse
+            },
             &progress,
         )
         .with_context(|| format!("training into {}", out_dir.display()))?

@@ -14,6 +14,8 @@ use scene_core::{Action, AgentState, NavConfig, Scene};
 const SCALE: f32 = 90.0;
 /// Margin around the floor, metres.
 const MARGIN: f32 = 0.4;
+/// The largest side of a map, pixels.
+const MAX_SIDE: u32 = 8192;
 
 /// Draws `scene` (and `pose`, if given) and writes it as a PNG to `out`.
 pub(crate) fn write_map(
@@ -23,8 +25,7 @@ pub(crate) fn write_map(
     out: &Path,
 ) -> anyhow::Result<()> {
     let img = draw(scene, cfg, pose);
-    img.save(out)
-        .with_context(|| format!("cannot write {}", out.display()))
+    perception::png::save_png(&img, out).with_context(|| format!("cannot write {}", out.display()))
 }
 
 /// World (x, z) → image (column, row): +x to the right, +z up.
@@ -67,14 +68,16 @@ fn draw_scene(
 ) -> (RgbImage, View) {
     let floor = scene.floor_box();
     let (lo, hi) = (floor.min(), floor.max());
-    let map_w = ((hi.x - lo.x + 2.0 * MARGIN) * SCALE).ceil() as u32;
+    // Scenes are at most scene_core::MAX_FLOOR_SIDE (50 m, 4,572 px) a side; a scene built
+    // without the loader's checks is cut to MAX_SIDE pixels rather than allocating its size.
+    let map_w = (((hi.x - lo.x + 2.0 * MARGIN) * SCALE).ceil() as u32).min(MAX_SIDE);
     let w = map_w.max(min_w);
     let pad = (w - map_w) as f32 / 2.0 / SCALE;
     let view = View {
         min_x: lo.x - MARGIN - pad,
         max_z: hi.z + MARGIN,
     };
-    let h = ((hi.z - lo.z + 2.0 * MARGIN) * SCALE).ceil() as u32 + below;
+    let h = (((hi.z - lo.z + 2.0 * MARGIN) * SCALE).ceil() as u32).min(MAX_SIDE) + below;
     let mut img = RgbImage::from_pixel(w, h, Rgb([255, 255, 255]));
     // Floor.
     let (x0, y0) = view.px(lo.x, hi.z);
@@ -305,8 +308,8 @@ fn draw_path(img: &mut RgbImage, view: &View, traj: &Trajectory) {
 
 /// A ring of radius `r`, 2 px wide.
 fn ring(img: &mut RgbImage, cx: f32, cy: f32, r: f32, c: Rgb<u8>) {
-    for y in (cy - r - 2.0) as i64..=(cy + r + 2.0) as i64 {
-        for x in (cx - r - 2.0) as i64..=(cx + r + 2.0) as i64 {
+    for y in clamp_span(cy - r - 2.0, cy + r + 2.0, img.height()) {
+        for x in clamp_span(cx - r - 2.0, cx + r + 2.0, img.width()) {
             let d = ((x as f32 - cx).powi(2) + (y as f32 - cy).powi(2)).sqrt();
             if (d - r).abs() <= 1.2 {
                 blend(img, x, y, c, 1.0);
@@ -415,6 +418,9 @@ fn draw_chart(img: &mut RgbImage, top: f32, traj: &Trajectory) {
 
 /// A line `w` pixels wide.
 fn thick_line(img: &mut RgbImage, a: (f32, f32), b: (f32, f32), c: Rgb<u8>, w: f32) {
+    let Some((a, b)) = clip(img, a, b, w + 1.0) else {
+        return;
+    };
     let n = ((b.0 - a.0).abs().max((b.1 - a.1).abs()).ceil() as usize).max(1);
     let r = w / 2.0;
     for k in 0..=n {
@@ -516,9 +522,18 @@ fn blend(img: &mut RgbImage, x: i64, y: i64, c: Rgb<u8>, alpha: f32) {
     }
 }
 
+/// The pixel range `lo..=hi` cut to `0..size`: drawing never loops over pixels off the
+/// image, however large a shape is (an `as` cast saturates, and NaN becomes 0).
+fn clamp_span(lo: f32, hi: f32, size: u32) -> std::ops::RangeInclusive<i64> {
+    let last = i64::from(size) - 1;
+    (lo as i64).max(0)..=(hi as i64).min(last)
+}
+
 fn fill_rect(img: &mut RgbImage, x0: f32, y0: f32, x1: f32, y1: f32, c: Rgb<u8>, alpha: f32) {
-    for y in y0.min(y1).round() as i64..=y0.max(y1).round() as i64 {
-        for x in x0.min(x1).round() as i64..=x0.max(x1).round() as i64 {
+    let ys = clamp_span(y0.min(y1).round(), y0.max(y1).round(), img.height());
+    let xs = clamp_span(x0.min(x1).round(), x0.max(x1).round(), img.width());
+    for y in ys {
+        for x in xs.clone() {
             blend(img, x, y, c, alpha);
         }
     }
@@ -564,8 +579,8 @@ fn fill_polygon(img: &mut RgbImage, pts: &[(f32, f32)], c: Rgb<u8>, alpha: f32) 
         x1 = x1.max(p.0);
         y1 = y1.max(p.1);
     }
-    for y in y0.floor() as i64..=y1.ceil() as i64 {
-        for x in x0.floor() as i64..=x1.ceil() as i64 {
+    for y in clamp_span(y0.floor(), y1.ceil(), img.height()) {
+        for x in clamp_span(x0.floor(), x1.ceil(), img.width()) {
             let (px, py) = (x as f32 + 0.5, y as f32 + 0.5);
             let mut sign = 0i32;
             let inside = (0..pts.len()).all(|k| {
@@ -593,7 +608,54 @@ fn fill_polygon(img: &mut RgbImage, pts: &[(f32, f32)], c: Rgb<u8>, alpha: f32) 
     }
 }
 
+/// The part of the segment a–b within `margin` pixels of the image (Liang–Barsky), or `None`
+/// when it misses the image: a line's steps are bounded by the image, not by its length.
+fn clip(
+    img: &RgbImage,
+    a: (f32, f32),
+    b: (f32, f32),
+    margin: f32,
+) -> Option<((f32, f32), (f32, f32))> {
+    // In f64: an end 10¹² px away leaves f32 no precision for the pixels that matter.
+    let m = f64::from(margin);
+    let (ax, ay) = (f64::from(a.0), f64::from(a.1));
+    let (dx, dy) = (f64::from(b.0) - ax, f64::from(b.1) - ay);
+    let (hi_x, hi_y) = (f64::from(img.width()) + m, f64::from(img.height()) + m);
+    let (mut t0, mut t1) = (0f64, 1f64);
+    for (p, q) in [
+        (-dx, ax + m),
+        (dx, hi_x - ax),
+        (-dy, ay + m),
+        (dy, hi_y - ay),
+    ] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return None;
+            }
+        } else {
+            let t = q / p;
+            if p < 0.0 {
+                t0 = t0.max(t);
+            } else {
+                t1 = t1.min(t);
+            }
+        }
+    }
+    if !(t0 <= t1 && t0.is_finite() && t1.is_finite()) {
+        return None;
+    }
+    // An end inside the image stays exactly as given, so unclipped lines draw as before.
+    let at = |t: f64| ((ax + dx * t) as f32, (ay + dy * t) as f32);
+    Some((
+        if t0 > 0.0 { at(t0) } else { a },
+        if t1 < 1.0 { at(t1) } else { b },
+    ))
+}
+
 fn line(img: &mut RgbImage, a: (f32, f32), b: (f32, f32), c: Rgb<u8>) {
+    let Some((a, b)) = clip(img, a, b, 1.0) else {
+        return;
+    };
     let n = ((b.0 - a.0).abs().max((b.1 - a.1).abs()).ceil() as usize).max(1);
     for k in 0..=n {
         let t = k as f32 / n as f32;
@@ -636,6 +698,30 @@ mod tests {
         assert_eq!(img.get_pixel(5, 5).0, [255, 0, 0]);
         assert_eq!(img.get_pixel(0, 0).0, [0, 0, 0]);
         assert_eq!(img.get_pixel(9, 5).0, [0, 0, 0]);
+    }
+
+    /// Shapes far larger than the image (a scene 10⁴ m wide) draw in time bounded by the
+    /// image: the loops are cut to it.
+    #[test]
+    fn huge_shapes_are_cut_to_the_image() {
+        let mut img = RgbImage::from_pixel(20, 10, Rgb([0, 0, 0]));
+        fill_rect(&mut img, -1e12, -1e12, 1e12, 1e12, Rgb([9, 9, 9]), 1.0);
+        assert!(img.pixels().all(|p| p.0 == [9, 9, 9]));
+        let huge = [(-1e12, -1e12), (1e12, -1e12), (1e12, 1e12), (-1e12, 1e12)];
+        fill_polygon(&mut img, &huge, Rgb([1, 2, 3]), 1.0);
+        assert!(img.pixels().all(|p| p.0 == [1, 2, 3]));
+        ring(&mut img, 5.0, 5.0, 1e12, Rgb([4, 4, 4]));
+        line(&mut img, (-1e12, 5.0), (1e12, 5.0), Rgb([7, 7, 7]));
+        assert_eq!(img.get_pixel(0, 5).0, [7, 7, 7]);
+        assert_eq!(img.get_pixel(19, 5).0, [7, 7, 7]);
+        thick_line(&mut img, (10.0, -1e12), (10.0, 1e12), Rgb([8, 8, 8]), 3.0);
+        assert_eq!(img.get_pixel(10, 0).0, [8, 8, 8]);
+        line(&mut img, (-50.0, -50.0), (-40.0, -30.0), Rgb([6, 6, 6]));
+        assert!(clip(&img, (-50.0, -50.0), (-40.0, -30.0), 1.0).is_none());
+        assert_eq!(
+            clip(&img, (1.5, 2.5), (3.5, 4.5), 1.0),
+            Some(((1.5, 2.5), (3.5, 4.5)))
+        );
     }
 
     #[test]

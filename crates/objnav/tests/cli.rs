@@ -48,7 +48,7 @@ fn scene_show_writes_a_png() {
 
 #[test]
 fn bad_input_gives_a_clear_error_and_no_panic() {
-    let cases: [(&[&str], &str); 6] = [
+    let cases: [(&[&str], &str); 10] = [
         (&["--data-dir", "/nonexistent", "scenes"], "OBJNAV_DATA_DIR"),
         (
             &["--data-dir", "/nonexistent", "scenes"],
@@ -72,6 +72,39 @@ fn bad_input_gives_a_clear_error_and_no_panic() {
         ),
         (&["render", "FloorPlan1", "--pose=nan,0,0,0"], "finite"),
         (&["eval", "/nonexistent-run"], "nonexistent-run"),
+        // Counts out of their documented ranges (docs/RELIABILITY.md): errors, never a
+        // thread-spawn panic or an allocation abort.
+        (
+            &["train", "--print-config", "--set", "a3c.workers=100000"],
+            "a3c.workers = 100000: must lie in 0..=256",
+        ),
+        (
+            &["train", "--print-config", "--envs", "1000000"],
+            "a3c.envs_per_worker = 1000000",
+        ),
+        (
+            &[
+                "train",
+                "--print-config",
+                "--set",
+                "a3c.rollout=18446744073709551615",
+            ],
+            "a3c.rollout",
+        ),
+        (
+            &[
+                "episodes",
+                "--part",
+                "test",
+                "--scenes",
+                "FloorPlan26",
+                "--per-room",
+                "10000000",
+                "--out",
+                "/tmp/objnav-never-written.json",
+            ],
+            "at most 100000",
+        ),
     ];
     for (args, needle) in cases {
         let o = objnav(args);
@@ -208,6 +241,49 @@ fn train_resume_and_eval_through_the_binary() {
     let o = objnav(&["eval", dir.path().to_str().unwrap()]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("not a run folder"), "{}", stderr(&o));
+
+    // A fresh train over the run is refused, nothing lost; --overwrite starts it over.
+    let fresh = |extra: &[&str]| {
+        let mut a = vec![
+            "train",
+            "--config",
+            config,
+            "--prepared",
+            prepared_s,
+            "--episodes",
+            "20",
+            "--workers",
+            "1",
+            "--checkpoint-every",
+            "20",
+            "--log-every",
+            "10",
+            "--out",
+            run_s,
+            "--quiet",
+        ];
+        a.extend_from_slice(extra);
+        objnav(&a)
+    };
+    let o = fresh(&[]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--overwrite"), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read_to_string(run.join("train.jsonl")).unwrap(),
+        log
+    );
+    assert!(run.join("eval").is_dir());
+    let o = fresh(&["--overwrite"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        !run.join("eval").exists(),
+        "the old run's results went with it"
+    );
+    let last = std::fs::read_to_string(run.join("train.jsonl")).unwrap();
+    let end: serde_json::Value = serde_json::from_str(last.lines().last().unwrap()).unwrap();
+    assert!(end["episodes"].as_u64().unwrap() < 80, "a new log: {last}");
+    let o = fresh(&["--overwrite", "--resume"]);
+    assert!(!o.status.success(), "--overwrite and --resume conflict");
 }
 
 /// The baselines go through the same evaluation as trained runs: the oracle is perfect, the

@@ -69,30 +69,40 @@ pub fn instance_image(frame: &Frame) -> RgbImage {
     })
 }
 
-/// Writes the colour-mapped depth image of `frame` as a PNG.
+/// Writes `img` as a PNG file atomically ([`scene_core::temp::write_atomic`]): the file is
+/// complete or absent (the old one kept), never empty or cut short, and every failure of
+/// the write (a full disk included) is an error.
+///
+/// # Errors
+/// [`Error::Image`] naming the file when encoding or writing fails.
+pub fn save_png(img: &RgbImage, path: &Path) -> Result<()> {
+    let err = |source| Error::Image {
+        path: path.to_owned(),
+        source,
+    };
+    let mut bytes = Vec::new();
+    img.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )
+    .map_err(err)?;
+    scene_core::temp::write_atomic(path, &bytes).map_err(|e| err(image::ImageError::IoError(e)))
+}
+
+/// Writes the colour-mapped depth image of `frame` as a PNG ([`save_png`]).
 ///
 /// # Errors
 /// [`Error::Image`] when the file cannot be written.
 pub fn write_depth_png(frame: &Frame, max_depth: f32, path: &Path) -> Result<()> {
-    depth_image(frame, max_depth)
-        .save(path)
-        .map_err(|source| Error::Image {
-            path: path.to_owned(),
-            source,
-        })
+    save_png(&depth_image(frame, max_depth), path)
 }
 
-/// Writes the instance image of `frame` as a PNG.
+/// Writes the instance image of `frame` as a PNG ([`save_png`]).
 ///
 /// # Errors
 /// [`Error::Image`] when the file cannot be written.
 pub fn write_instance_png(frame: &Frame, path: &Path) -> Result<()> {
-    instance_image(frame)
-        .save(path)
-        .map_err(|source| Error::Image {
-            path: path.to_owned(),
-            source,
-        })
+    save_png(&instance_image(frame), path)
 }
 
 #[cfg(test)]
@@ -121,6 +131,10 @@ mod tests {
         let back = image::open(&d).unwrap().to_rgb8();
         assert_eq!(back.dimensions(), (4, 3));
         assert_eq!(back.get_pixel(0, 0).0, depth_colour(2.0, 5.0));
-        assert!(write_depth_png(&f, 5.0, Path::new("/nonexistent/dir/x.png")).is_err());
+        // A folder that cannot exist (under a file): an error, and nothing left behind.
+        let e = write_depth_png(&f, 5.0, &d.join("x.png")).unwrap_err();
+        assert!(e.to_string().contains("d.png"), "{e}");
+        let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+        assert_eq!(left.len(), 2, "no temporary file");
     }
 }

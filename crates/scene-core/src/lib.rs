@@ -47,7 +47,8 @@ pub use error::{Error, Result};
 pub use geometry::{Aabb, Obb};
 pub use graph::{Distances, StateGraph, StateId, geodesic_metres};
 pub use loader::{
-    AssetDb, DataDir, layout_points, load_layout, load_objects, objects_to_json, parse_objects,
+    AssetDb, DataDir, MAX_FLOOR_OFFSET, MAX_FLOOR_SIDE, MAX_OBJECT_SIZE, MIN_FLOOR_SIDE,
+    OBJECT_MARGIN, layout_points, load_layout, load_objects, objects_to_json, parse_objects,
 };
 pub use nav::{
     Action, AgentState, DiagonalRule, Grid, GridPoint, MAX_GRID_CELLS, NUM_ACTIONS, NUM_MOVES,

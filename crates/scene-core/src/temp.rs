@@ -5,7 +5,38 @@
 //! same folder removes the ones whose process no longer runs ([`remove_stale`]); a live
 //! writer's file (another process preparing the same cache) is never touched.
 
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
+
+/// Writes `bytes` to `path` atomically: to `.NAME.tmpPID` beside it, flushed to disk, then
+/// renamed over `path`, so readers see the old file or the new one and never a partial one,
+/// even if the process is killed or the disk fills. Every failure is returned (a full disk
+/// fails the write or the flush, and the temporary file is removed); the folder is created
+/// when missing.
+///
+/// # Errors
+/// The I/O error of creating the folder, writing, flushing or renaming.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir)?;
+    let name = path
+        .file_name()
+        .map_or_else(|| "file".into(), |n| n.to_string_lossy().into_owned());
+    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+    let written = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
+}
 
 /// The process id in `name` if it is a temporary file name of objnav's writers: anything,
 /// then `.tmp` and the writer's process id (digits only) at the end.
@@ -66,6 +97,25 @@ pub fn remove_stale(dir: &Path, prefix: &str) -> std::io::Result<Vec<PathBuf>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A write replaces the file whole; a failed one (here the rename onto a folder) is an
+    /// error and leaves neither a temporary file nor a changed target.
+    #[test]
+    fn atomic_writes_replace_whole_files_or_fail_cleanly() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("sub/out.txt");
+        write_atomic(&p, b"first").unwrap();
+        write_atomic(&p, b"second").unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), b"second");
+        let folder = dir.path().join("sub/taken");
+        std::fs::create_dir_all(folder.join("inner")).unwrap();
+        assert!(write_atomic(&folder, b"x").is_err());
+        let names: Vec<_> = std::fs::read_dir(dir.path().join("sub"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        assert!(names.iter().all(|n| temp_pid(n).is_none()), "{names:?}");
+    }
 
     #[test]
     fn temporary_names_carry_their_writers_pid() {

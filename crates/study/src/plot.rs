@@ -302,12 +302,18 @@ pub fn learning_curves(
         path: png.clone(),
         reason,
     })?;
-    image::save_buffer(&png, &buf, w, h, image::ExtendedColorType::Rgb8).map_err(|e| {
-        Error::Plot {
+    let mut bytes = Vec::new();
+    image::RgbImage::from_raw(w, h, buf)
+        .expect("the buffer holds w × h RGB pixels")
+        .write_to(
+            &mut std::io::Cursor::new(&mut bytes),
+            image::ImageFormat::Png,
+        )
+        .map_err(|e| Error::Plot {
             path: png.clone(),
             reason: e.to_string(),
-        }
-    })?;
+        })?;
+    scene_core::temp::write_atomic(&png, &bytes).map_err(Error::io(&png))?;
     let svg = out.join(format!("{stem}.svg"));
     let mut text = String::new();
     draw(
@@ -319,7 +325,7 @@ pub fn learning_curves(
         path: svg.clone(),
         reason,
     })?;
-    std::fs::write(&svg, text).map_err(Error::io(&svg))?;
+    scene_core::temp::write_atomic(&svg, text.as_bytes()).map_err(Error::io(&svg))?;
     Ok(vec![png, svg])
 }
 

@@ -57,7 +57,7 @@ pub fn baseline_needs(study: &Study) -> Vec<BaselineNeed> {
 }
 
 fn write(path: &Path, text: &str, written: &mut Vec<PathBuf>) -> Result<()> {
-    std::fs::write(path, text).map_err(Error::io(path))?;
+    scene_core::temp::write_atomic(path, text.as_bytes()).map_err(Error::io(path))?;
     written.push(path.to_owned());
     Ok(())
 }

@@ -571,14 +571,9 @@ impl RunConfig {
         self.perception
             .validate()
             .map_err(|e| Error::Config(format!("perception: {e}")))?;
+        crate::bounds::check(self)?;
         let a = &self.a3c;
         let bad = |field: &str, why: &str| Err(Error::Config(format!("a3c.{field}: {why}")));
-        if a.envs_per_worker == 0 {
-            return bad("envs_per_worker", "must be at least 1");
-        }
-        if a.rollout == 0 {
-            return bad("rollout", "must be at least 1");
-        }
         if !(0.0..=1.0).contains(&a.gamma) || !(0.0..=1.0).contains(&a.tau) {
             return bad("gamma/tau", "must lie in [0, 1]");
         }
@@ -597,26 +592,6 @@ impl RunConfig {
             .any(|x| x.is_nan() || *x < 0.0)
         {
             return bad("entropy/value/max_grad_norm", "must be non-negative");
-        }
-        let t = &self.train;
-        if t.limits.train == 0 || t.limits.eval == 0 || t.limits.eval_living_room == 0 {
-            return Err(Error::Config(
-                "train.limits: every limit must be at least 1".into(),
-            ));
-        }
-        if t.log_every == 0 || t.checkpoint_every == 0 {
-            return Err(Error::Config(
-                "train.log_every and train.checkpoint_every must be at least 1".into(),
-            ));
-        }
-        if self.eval.envs == 0 {
-            return Err(Error::Config("eval.envs must be at least 1".into()));
-        }
-        if self.eval.per_room == 0 {
-            return Err(Error::Config("eval.per_room must be at least 1".into()));
-        }
-        if self.eval.val_per_room == 0 {
-            return Err(Error::Config("eval.val_per_room must be at least 1".into()));
         }
         if self.eval.select == Select::Val && self.scenes.eval_part != SplitPart::Test {
             return Err(Error::Config(format!(

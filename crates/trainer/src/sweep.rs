@@ -316,9 +316,10 @@ impl PlannedRun {
         {
             return Ok(RunStatus::Recorded);
         }
-        let Some(found) = crate::checkpoint::latest(&self.dir)? else {
+        let found = crate::checkpoint::latest(&self.dir)?;
+        if found.is_none() && !self.dir.join("config.toml").is_file() {
             return Ok(RunStatus::New);
-        };
+        }
         let saved = RunConfig::load_run(&self.dir)?;
         if !same_run(&saved, &self.config) {
             return Err(Error::Config(format!(
@@ -327,6 +328,10 @@ impl PlannedRun {
                 self.dir.display()
             )));
         }
+        let Some(found) = found else {
+            // The planned run, killed before its first checkpoint: started over.
+            return Ok(RunStatus::New);
+        };
         if found.state.episodes >= self.config.train.episodes {
             Ok(RunStatus::Done)
         } else {
@@ -596,6 +601,13 @@ mod tests {
         };
         let run = &s.runs().unwrap()[0];
         assert_eq!(run.status(false).unwrap(), RunStatus::New);
+        // Killed before its first checkpoint: the planned run starts over, another is refused.
+        std::fs::create_dir_all(&run.dir).unwrap();
+        std::fs::write(run.dir.join("config.toml"), run.config.to_toml()).unwrap();
+        assert_eq!(run.status(false).unwrap(), RunStatus::New);
+        let mut stranger = run.clone();
+        stranger.config.train.seed = 9;
+        assert!(stranger.status(false).is_err(), "another run's folder");
         let ckpt = run.dir.join("checkpoints");
         std::fs::create_dir_all(ckpt.join("ep-10")).unwrap();
         let latest = crate::checkpoint::Latest {

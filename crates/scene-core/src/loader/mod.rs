@@ -16,6 +16,7 @@ mod assets;
 mod json;
 mod layout;
 mod objects;
+mod plausible;
 #[cfg(test)]
 mod tests;
 
@@ -27,6 +28,9 @@ use crate::{Error, Grid, GridPoint, ObjectType, Result, RoomType, Scene, SceneId
 pub use assets::AssetDb;
 pub use layout::{layout_points, load_layout};
 pub use objects::{load_objects, objects_to_json, parse_objects};
+pub use plausible::{
+    MAX_FLOOR_OFFSET, MAX_FLOOR_SIDE, MAX_OBJECT_SIZE, MIN_FLOOR_SIDE, OBJECT_MARGIN,
+};
 
 /// A data directory holding `ithor/` (and `priors/`).
 #[derive(Debug, Clone)]
@@ -144,8 +148,10 @@ impl Scene {
     /// Assembles a scene from loaded parts.
     ///
     /// # Errors
-    /// [`Error::Floor`] (naming `objects_path`) unless exactly one object is a `Floor`, and
-    /// [`Error::Config`] for an invalid grid.
+    /// [`Error::Floor`] (naming `objects_path`) unless exactly one object is a `Floor`,
+    /// [`Error::Config`] for an invalid grid, and [`Error::InvalidField`] for a floor, object
+    /// or grid point out of the plausible bounds (`MAX_FLOOR_SIDE` and the other constants
+    /// beside it).
     pub fn from_parts(
         name: String,
         id: Option<SceneId>,
@@ -167,13 +173,15 @@ impl Scene {
                 found: floors.len(),
             });
         }
+        let grid = Grid::new(step, points)?;
+        plausible::check(&objects, floors[0], &grid, objects_path)?;
         Ok(Scene {
             name,
             id,
             room_type,
             objects,
             floor: floors[0],
-            grid: Grid::new(step, points)?,
+            grid,
         })
     }
 }

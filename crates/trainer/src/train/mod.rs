@@ -34,7 +34,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::checkpoint::{self, TrainState};
 use crate::config::RunConfig;
-use crate::io::{read_if_exists, remove_if_exists, write_atomic};
+use crate::io::{read_if_exists, write_atomic};
 use crate::manifest::{MANIFEST_FILE, Manifest, Provenance, SessionStart};
 use crate::setup::{load_scenes, reward_for};
 use crate::{Error, Result};
@@ -111,8 +111,8 @@ pub(crate) struct Ctx<'a> {
 /// list; [`train_with`] takes them from the caller.
 ///
 /// # Errors
-/// Configuration, data, preparation and I/O errors (also when `out` already holds a run: use
-/// [`resume`]); [`Error::Diverged`] when a loss is not finite (the last good checkpoint stays
+/// Configuration, data, preparation and I/O errors; [`Error::Config`] when `out` is not empty
+/// (a run with a checkpoint: use [`resume`]; any other content: see [`Existing`]); [`Error::Diverged`] when a loss is not finite (the last good checkpoint stays
 /// in place).
 pub fn train(
     cfg: &RunConfig,
@@ -120,29 +120,110 @@ pub fn train(
     out: &Path,
     progress: &dyn Progress,
 ) -> Result<TrainReport> {
-    train_with(cfg, data, out, &Provenance::default(), progress)
+    train_with(
+        cfg,
+        data,
+        out,
+        &Provenance::default(),
+        Existing::Refuse,
+        progress,
+    )
+}
+
+/// What a fresh run does with a run folder that is not empty.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Existing {
+    /// Refuses to start ([`Error::Config`] naming what the folder holds): nothing is lost.
+    #[default]
+    Refuse,
+    /// Empties the folder first (`objnav train --overwrite`), when it is a run folder (holds
+    /// a `config.toml`); any other non-empty folder is still refused.
+    Overwrite,
 }
 
 /// [`train`], with the data's identifier and the command line for the run manifest
-/// ([`crate::manifest`]) given by the caller.
+/// ([`crate::manifest`]) given by the caller, and what to do with a non-empty `out`.
 ///
 /// # Errors
-/// As [`train`].
+/// As [`train`]; with [`Existing::Refuse`], [`Error::Config`] when `out` holds anything
+/// (a run with a checkpoint, a log of a run killed before its first checkpoint, other files).
 pub fn train_with(
     cfg: &RunConfig,
     data: &DataDir,
     out: &Path,
     provenance: &Provenance,
+    existing: Existing,
     progress: &dyn Progress,
 ) -> Result<TrainReport> {
     cfg.validate()?;
-    if checkpoint::latest(out)?.is_some() {
+    if existing == Existing::Refuse && checkpoint::latest(out)?.is_some() {
         return Err(Error::Config(format!(
-            "{} already holds a run; resume it (objnav train --resume --out {0}) or choose another --out",
+            "{} already holds a run; resume it (objnav train --resume --out {0}), start it \
+             over (--overwrite: its checkpoints and log are deleted) or choose another --out",
             out.display()
         )));
     }
-    run(cfg.clone(), None, data, out, provenance, progress)
+    run(
+        cfg.clone(),
+        Start::Fresh(existing),
+        data,
+        out,
+        provenance,
+        progress,
+    )
+}
+
+/// How a session of a run starts.
+enum Start {
+    Fresh(Existing),
+    Resume(checkpoint::Found),
+}
+
+/// Makes `out` ready for a fresh run under its lock: an empty folder is fine; a non-empty one
+/// is refused, or emptied under [`Existing::Overwrite`] when it is a run folder.
+fn clear_for_fresh_run(out: &Path, existing: Existing) -> Result<()> {
+    let mut held: Vec<String> = std::fs::read_dir(out)
+        .map_err(Error::io(out))?
+        .filter_map(std::result::Result::ok)
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|name| name != crate::lock::LOCK_FILE)
+        .collect();
+    if held.is_empty() {
+        return Ok(());
+    }
+    held.sort();
+    let listed = held.iter().take(6).cloned().collect::<Vec<_>>().join(", ");
+    let more = if held.len() > 6 { ", …" } else { "" };
+    let is_run = out.join("config.toml").is_file();
+    match existing {
+        Existing::Refuse => Err(Error::Config(format!(
+            "{} is not empty (holds {listed}{more}); {}",
+            out.display(),
+            if is_run {
+                "it holds a run without a checkpoint: start it over with --overwrite (its \
+                 files are deleted) or choose another --out"
+            } else {
+                "choose another --out"
+            }
+        ))),
+        Existing::Overwrite if !is_run => Err(Error::Config(format!(
+            "{} is not a run folder (no config.toml) and not empty (holds {listed}{more}); \
+             --overwrite empties only run folders: choose another --out",
+            out.display()
+        ))),
+        Existing::Overwrite => {
+            for name in held {
+                let path = out.join(&name);
+                let removed = if path.is_dir() && !path.is_symlink() {
+                    std::fs::remove_dir_all(&path)
+                } else {
+                    std::fs::remove_file(&path)
+                };
+                removed.map_err(Error::io(&path))?;
+            }
+            Ok(())
+        }
+    }
 }
 
 /// Continues the run in `out` from its last checkpoint, with its saved configuration; a
@@ -223,11 +304,11 @@ pub fn resume_with_provenance(
     cfg.validate()?;
     let state = checkpoint::latest(out)?.ok_or_else(|| {
         Error::Checkpoint(format!(
-            "{}: no checkpoint to resume from (the run was stopped before its first one; start it again with objnav train)",
+            "{}: no checkpoint to resume from (the run was stopped before its first one; start it over with objnav train --overwrite)",
             out.display()
         ))
     })?;
-    run(cfg, Some(state), data, out, provenance, progress)
+    run(cfg, Start::Resume(state), data, out, provenance, progress)
 }
 
 /// The seed of worker `rank`'s streams (episodes, dropout, actions): `seed + rank` as the
@@ -283,13 +364,17 @@ fn open_manifest(out: &Path, resume: bool) -> Result<Manifest> {
 /// stopped it, if any). A killed process leaves the session open.
 fn run(
     cfg: RunConfig,
-    state: Option<checkpoint::Found>,
+    start: Start,
     data: &DataDir,
     out: &Path,
     provenance: &Provenance,
     progress_to: &dyn Progress,
 ) -> Result<TrainReport> {
     let started = Instant::now();
+    let (state, existing) = match start {
+        Start::Fresh(existing) => (None, Some(existing)),
+        Start::Resume(found) => (Some(found), None),
+    };
     let resume = state.is_some();
     // Opened before anything is written, so a missing backend leaves no run folder behind.
     let device = provenance.compute.device()?;
@@ -298,6 +383,9 @@ fn run(
     // What killed sessions of this run left half-written (the owner's lock makes them stale).
     for dir in [out.to_owned(), out.join("checkpoints")] {
         scene_core::temp::remove_stale(&dir, "").map_err(Error::io(&dir))?;
+    }
+    if let Some(existing) = existing {
+        clear_for_fresh_run(out, existing)?;
     }
     if let Some(s) = &state {
         // Another process may have checkpointed between the caller's look and the lock.
@@ -366,10 +454,9 @@ fn run_session(
         }
     };
     let log_path = out.join(LOG_FILE);
-    match &state {
-        Some(s) => trim_log(&log_path, s.state.episodes)?,
-        // A fresh run: a log left by a run killed before its first checkpoint is stale.
-        None => remove_if_exists(&log_path)?,
+    // A fresh run starts in an empty folder (`clear_for_fresh_run`), so only a resume has a log.
+    if let Some(s) = &state {
+        trim_log(&log_path, s.state.episodes)?;
     }
     let encoder = Encoder::for_config(priors.clone(), &model.config());
     let shared = Mutex::new(Shared {

@@ -129,3 +129,45 @@ fn batched_targets_match_per_episode_returns() {
         assert_relative_eq!(a[*t], a2[k], epsilon = 1e-6);
     }
 }
+
+/// A fresh run starts only in an empty folder (its lock file aside); `Overwrite` empties a run
+/// folder and still refuses a folder that holds no run.
+#[test]
+fn a_fresh_run_refuses_a_non_empty_folder_unless_it_overwrites_a_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path();
+    std::fs::write(out.join(crate::lock::LOCK_FILE), "").unwrap();
+    clear_for_fresh_run(out, Existing::Refuse).expect("only the lock: empty");
+
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    for existing in [Existing::Refuse, Existing::Overwrite] {
+        let e = clear_for_fresh_run(out, existing).unwrap_err().to_string();
+        assert!(
+            e.contains("notes.txt") && e.contains("choose another --out"),
+            "{e}"
+        );
+    }
+    assert!(
+        out.join("notes.txt").exists(),
+        "a folder without a run is never emptied"
+    );
+
+    std::fs::write(out.join("config.toml"), "").unwrap();
+    std::fs::write(out.join("train.jsonl"), "{}\n").unwrap();
+    std::fs::create_dir_all(out.join("checkpoints/ep-5")).unwrap();
+    let e = clear_for_fresh_run(out, Existing::Refuse)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("--overwrite") && e.contains("train.jsonl"),
+        "{e}"
+    );
+    assert!(out.join("train.jsonl").exists(), "refused: nothing lost");
+
+    clear_for_fresh_run(out, Existing::Overwrite).unwrap();
+    let left: Vec<_> = std::fs::read_dir(out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left, [std::ffi::OsString::from(crate::lock::LOCK_FILE)]);
+}
