@@ -191,17 +191,49 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
                     summaries.push(sel.test.summary.clone());
                     continue;
                 }
-                let (report, path) =
-                    evaluate_run(run, data, args.episodes.as_deref(), &overrides, &progress)
-                        .with_context(|| format!("evaluating {}", run.display()))?;
+                let (report, written) = match evaluate_run(
+                    run,
+                    data,
+                    args.episodes.as_deref(),
+                    &overrides,
+                    &progress,
+                ) {
+                    Ok((report, path)) => (report, Ok(path)),
+                    // The result is shown although its file could not be written.
+                    Err(trainer::Error::Unsaved {
+                        path,
+                        report,
+                        source,
+                    }) => (*report, Err((path, source))),
+                    Err(e) => {
+                        return Err(
+                            anyhow::Error::new(e).context(format!("evaluating {}", run.display()))
+                        );
+                    }
+                };
+                let to = match &written {
+                    Ok(path) => path.display().to_string(),
+                    Err((path, _)) => format!("not saved to {}", path.display()),
+                };
                 writeln!(
                     out,
-                    "{} (checkpoint at {} episodes) → {}",
+                    "{} (checkpoint at {} episodes) → {to}",
                     run.display(),
                     report.trained_episodes,
-                    path.display()
                 )?;
                 table(out, report.headline())?;
+                if let Err((path, source)) = written {
+                    if args.json {
+                        serde_json::to_writer_pretty(&mut stdout, &report)?;
+                        writeln!(stdout)?;
+                    }
+                    anyhow::bail!(
+                        "{}: the evaluation finished (shown above) but its result could not be \
+                         written to {}: {source}",
+                        run.display(),
+                        path.display()
+                    );
+                }
                 summaries.push(report.headline().clone());
             }
         }

@@ -242,6 +242,34 @@ fn train_resume_and_eval_through_the_binary() {
     assert!(!o.status.success());
     assert!(stderr(&o).contains("not a run folder"), "{}", stderr(&o));
 
+    // A run folder where results cannot be written (here `eval` is a file, which stops root
+    // as well as a read-only folder stops a user): the result is printed, the failed write
+    // named, and the exit status says it.
+    let results = run.join("eval");
+    let aside = dir.path().join("eval-aside");
+    std::fs::rename(&results, &aside).unwrap();
+    std::fs::write(&results, "not a folder").unwrap();
+    let o = objnav(&[
+        "eval",
+        run_s,
+        "--episodes",
+        episodes_file.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(!o.status.success());
+    let shown = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        shown.contains("SR %") && shown.contains("not saved to"),
+        "{shown}"
+    );
+    assert!(
+        stderr(&o).contains("could not be written"),
+        "{}",
+        stderr(&o)
+    );
+    std::fs::remove_file(&results).unwrap();
+    std::fs::rename(&aside, &results).unwrap();
+
     // A fresh train over the run is refused, nothing lost; --overwrite starts it over.
     let fresh = |extra: &[&str]| {
         let mut a = vec![

@@ -34,6 +34,21 @@ pub enum Error {
         /// What its lock file says of the holder (process id, start, command line).
         holder: String,
     },
+    /// An evaluation finished but its result file could not be written (a read-only run
+    /// folder, a full disk): the result is kept here, so the caller can still show it.
+    #[error(
+        "the evaluation finished, but its result could not be written to {}: {source}",
+        path.display()
+    )]
+    Unsaved {
+        /// The result file that was not written.
+        path: PathBuf,
+        /// The result.
+        report: Box<crate::eval::EvalReport>,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
     /// The configuration is invalid.
     #[error("invalid configuration: {0}")]
     Config(String),

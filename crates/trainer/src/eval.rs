@@ -24,7 +24,6 @@ use serde::{Deserialize, Serialize};
 
 use crate::checkpoint::{self, TrainState};
 use crate::config::RunConfig;
-use crate::io::write_atomic;
 use crate::manifest::fnv1a64;
 use crate::setup::{load_scenes, reward_for};
 use crate::{Error, Result};
@@ -355,12 +354,13 @@ fn episode_set(
             )?;
             let name = format!("episodes-{split}-{part}-{}.json", cfg.eval.episode_seed);
             let short = stem(Path::new(&name));
-            match save_dir {
-                Some(dir) => {
-                    let path = dir.join(name);
-                    set.save(&path)?;
-                    (set, path.display().to_string(), short)
-                }
+            // The saved set is a copy for the reader; where it cannot be written (a read-only
+            // run folder) the evaluation goes on and its label says so.
+            match save_dir.map(|dir| dir.join(&name)) {
+                Some(path) => match set.save(&path) {
+                    Ok(()) => (set, path.display().to_string(), short),
+                    Err(e) => (set, format!("generated ({name}; not saved: {e})"), short),
+                },
                 None => (set, format!("generated ({name})"), short),
             }
         }
@@ -465,7 +465,9 @@ impl RunEvaluator {
     /// [`RunEvaluator::result_name`]).
     ///
     /// # Errors
-    /// Checkpoint errors (a model of another kind is one), episode and I/O errors.
+    /// Checkpoint errors (a model of another kind is one), episode errors, and
+    /// [`Error::Unsaved`] (holding the finished result) when the result file cannot be
+    /// written.
     pub fn evaluate(
         &self,
         found: &checkpoint::Found,
@@ -508,12 +510,14 @@ impl RunEvaluator {
         };
         let name = name.map_or_else(|| self.result_name(found), str::to_owned);
         let out = self.run.join("eval").join(format!("{name}.json"));
-        write_atomic(
-            &out,
-            serde_json::to_string_pretty(&report)
-                .expect("serialises")
-                .as_bytes(),
-        )?;
+        let text = serde_json::to_string_pretty(&report).expect("serialises");
+        if let Err(source) = scene_core::temp::write_atomic(&out, text.as_bytes()) {
+            return Err(Error::Unsaved {
+                path: out,
+                report: Box::new(report),
+                source,
+            });
+        }
         Ok((report, out))
     }
 }

@@ -1,10 +1,10 @@
 //! The prepared-scene file: serialising and parsing (the layout is in the parent module's
 //! documentation).
 
-use scene_core::{Grid, GridPoint, ObjectType, StateGraph, StateId};
+use scene_core::{Grid, GridPoint, ObjectType, Scene, StateGraph, StateId};
 
 use super::builder::Builder;
-use super::{FORMAT_VERSION, Fingerprints, PreparedScene};
+use super::{FORMAT_VERSION, Fingerprints, MAX_NODES, PreparedScene};
 use crate::PerceptionConfig;
 use crate::error::PrepIssue;
 use crate::observation::{CELLS, CONTEXT_COLS, Detection, Observation};
@@ -63,9 +63,22 @@ impl PreparedScene {
     /// [`PrepIssue::Truncated`] or [`PrepIssue::Malformed`]. (Fingerprints are not checked
     /// here; see [`PreparedScene::read_checked`].)
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, PrepIssue> {
+        Self::parse(bytes, None)
+    }
+
+    /// [`PreparedScene::from_bytes`], and with `expect`, the file's fingerprints and then its
+    /// preamble (scene name, settings, node count, objects, grid) checked against the scene at
+    /// hand before any state is read or any array sized by the file is allocated: a file
+    /// whose checksum holds but whose counts do not fit the scene is rejected, never served.
+    pub(super) fn parse(bytes: &[u8], expect: Option<&Expected<'_>>) -> Result<Self, PrepIssue> {
         let (fingerprints, payload) = split_header(bytes)?;
+        if let Some(e) = expect {
+            fingerprints
+                .mismatch(&e.fingerprints)
+                .map_err(|field| PrepIssue::Mismatch { field })?;
+        }
         let mut r = Reader(payload);
-        let (mut b, n_states) = read_preamble(&mut r)?;
+        let (mut b, n_states) = read_preamble(&mut r, expect)?;
         let mut o = ObservationBuf::default();
         for _ in 0..n_states {
             r.state(&b, &mut o)?;
@@ -112,16 +125,73 @@ fn split_header(bytes: &[u8]) -> Result<(Fingerprints, &[u8]), PrepIssue> {
     Ok((fingerprints, payload))
 }
 
+/// What a prepared file must hold to serve one scene, vocabulary and settings.
+pub(super) struct Expected<'a> {
+    pub(super) scene: &'a Scene,
+    pub(super) nodes: usize,
+    pub(super) config: &'a PerceptionConfig,
+    pub(super) fingerprints: Fingerprints,
+}
+
+/// The fewest bytes a state's record takes: three empty lists' counts, the semantic count
+/// and the 49 cell depths.
+const MIN_STATE_BYTES: usize = 4 * 2 + CELLS * 4;
+
+/// `Err` unless `count` records of at least `each` bytes fit in what is left of the file, so
+/// that no count read from a file sizes an allocation beyond the file itself.
+fn fits(r: &Reader<'_>, count: usize, each: usize, what: &str) -> Result<(), PrepIssue> {
+    if count.saturating_mul(each) > r.0.len() {
+        return Err(malformed(format!(
+            "{count} {what} cannot fit in the {} bytes left",
+            r.0.len()
+        )));
+    }
+    Ok(())
+}
+
+/// `Err` naming `what` when the file's value differs from the scene's.
+fn expect_eq<T: PartialEq + std::fmt::Debug>(
+    what: &str,
+    file: T,
+    want: T,
+) -> Result<(), PrepIssue> {
+    if file == want {
+        Ok(())
+    } else {
+        Err(malformed(format!(
+            "{what}: the file holds {file:?}, the scene needs {want:?}"
+        )))
+    }
+}
+
 /// Reads what precedes the states (name, settings, objects, grid) into an empty builder,
 /// rebuilding the state graph; returns it with the number of states, checked against the
-/// graph.
-fn read_preamble(r: &mut Reader<'_>) -> Result<(Builder, usize), PrepIssue> {
+/// graph. Every count is bounded by the bytes that follow it and, with `expect`, must equal
+/// the scene's.
+fn read_preamble(
+    r: &mut Reader<'_>,
+    expect: Option<&Expected<'_>>,
+) -> Result<(Builder, usize), PrepIssue> {
     let scene = r.str()?;
     let config: PerceptionConfig =
         serde_json::from_str(&r.str()?).map_err(|e| malformed(format!("config: {e}")))?;
     config.validate().map_err(|e| malformed(e.to_string()))?;
     let nodes = r.u32()? as usize;
+    if nodes > MAX_NODES {
+        return Err(malformed(format!("{nodes} nodes: at most {MAX_NODES}")));
+    }
     let n_obj = r.u32()? as usize;
+    if let Some(e) = expect {
+        expect_eq("scene", scene.as_str(), e.scene.name.as_str())?;
+        expect_eq("settings", &config, e.config)?;
+        expect_eq("nodes", nodes, e.nodes)?;
+        expect_eq("objects", n_obj, e.scene.objects.len())?;
+    }
+    // Objects are indexed with 16 bits; each takes a type byte and a name's length at least.
+    if n_obj > usize::from(u16::MAX) + 1 {
+        return Err(malformed(format!("{n_obj} objects: at most 65536")));
+    }
+    fits(r, n_obj, 5, "objects")?;
     let mut object_types = Vec::with_capacity(n_obj);
     let mut object_ids = Vec::with_capacity(n_obj);
     for _ in 0..n_obj {
@@ -132,14 +202,25 @@ fn read_preamble(r: &mut Reader<'_>) -> Result<(Builder, usize), PrepIssue> {
         );
         object_ids.push(r.str()?);
     }
+    if let Some(e) = expect {
+        let want: Vec<_> = e.scene.objects.iter().map(|o| o.object_type).collect();
+        expect_eq("object types", &object_types, &want)?;
+        let want: Vec<_> = e.scene.objects.iter().map(|o| &o.id).collect();
+        expect_eq("object ids", object_ids.iter().collect::<Vec<_>>(), want)?;
+    }
     let step = r.f32()?;
     let n_pts = r.u32()? as usize;
-    let mut pts = Vec::with_capacity(n_pts.min(1 << 20));
+    fits(r, n_pts, 8, "grid points")?;
+    let mut pts = Vec::with_capacity(n_pts);
     for _ in 0..n_pts {
         pts.push(GridPoint {
             x: r.i32()?,
             z: r.i32()?,
         });
+    }
+    if let Some(e) = expect {
+        expect_eq("grid step", step, e.scene.grid.step())?;
+        expect_eq("grid points", pts.as_slice(), e.scene.grid.points())?;
     }
     let grid = Grid::new(step, pts).map_err(|e| malformed(format!("grid: {e}")))?;
     let graph =
@@ -151,8 +232,18 @@ fn read_preamble(r: &mut Reader<'_>) -> Result<(Builder, usize), PrepIssue> {
             graph.len()
         )));
     }
+    fits(r, n_states, MIN_STATE_BYTES, "states")?;
     let b = Builder::with_parts(scene, nodes, config, graph, object_types, object_ids);
     Ok((b, n_states))
+}
+
+/// Recomputes the checksum of a file whose payload a test edited, so that only the checks
+/// behind the checksum can reject it; returns the payload's offset.
+#[cfg(test)]
+pub(super) fn reseal(bytes: &mut [u8]) -> usize {
+    let crc = checksum(&bytes[MAGIC.len()..HEADER_LEN - 4], &bytes[HEADER_LEN..]);
+    bytes[HEADER_LEN - 4..HEADER_LEN].copy_from_slice(&crc.to_le_bytes());
+    HEADER_LEN
 }
 
 fn malformed(what: String) -> PrepIssue {

@@ -48,7 +48,7 @@ mod format;
 #[cfg(test)]
 mod tests;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use rayon::prelude::*;
 use scene_core::{ObjectType, Progress, Scene, Silent, StateGraph, StateId};
@@ -263,14 +263,10 @@ impl PreparedScene {
     /// # Errors
     /// [`Error::Io`] when the file cannot be written.
     pub fn write(&self, path: &Path) -> Result<()> {
-        let bytes = self.to_bytes();
-        let tmp = PathBuf::from(format!("{}.tmp{}", path.display(), std::process::id()));
-        let io = |source| Error::Io {
+        scene_core::temp::write_atomic(path, &self.to_bytes()).map_err(|source| Error::Io {
             path: path.to_owned(),
             source,
-        };
-        std::fs::write(&tmp, &bytes).map_err(io)?;
-        std::fs::rename(&tmp, path).map_err(io)
+        })
     }
 
     /// Reads a file, checking its magic, version, length and checksum (not its fingerprints).
@@ -290,25 +286,33 @@ impl PreparedScene {
     }
 
     /// As [`PreparedScene::read`], and checks that the file was made from exactly this scene,
-    /// vocabulary and settings.
+    /// vocabulary and settings: its fingerprints, then its name, settings, node count, objects
+    /// and grid against them, before any state is read.
     ///
     /// # Errors
     /// As [`PreparedScene::read`]; [`Error::Prepared`] with [`PrepIssue::Mismatch`] naming
-    /// the fingerprint that differs.
+    /// the fingerprint that differs, or [`PrepIssue::Malformed`] naming the count or field
+    /// that does not fit the scene although the fingerprints do.
     pub fn read_checked(
         path: &Path,
         scene: &Scene,
         vocab: &Vocabulary,
         cfg: &PerceptionConfig,
     ) -> Result<Self> {
-        let p = Self::read(path)?;
-        p.fingerprints
-            .mismatch(&Fingerprints::of(scene, vocab, cfg))
-            .map_err(|field| Error::Prepared {
-                path: path.to_owned(),
-                reason: PrepIssue::Mismatch { field },
-            })?;
-        Ok(p)
+        let bytes = std::fs::read(path).map_err(|source| Error::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        let expect = format::Expected {
+            scene,
+            nodes: vocab.len(),
+            config: cfg,
+            fingerprints: Fingerprints::of(scene, vocab, cfg),
+        };
+        Self::parse(&bytes, Some(&expect)).map_err(|reason| Error::Prepared {
+            path: path.to_owned(),
+            reason,
+        })
     }
 
     /// The observation of state `id`: slices into the prepared arrays, no allocation.

@@ -158,6 +158,51 @@ proptest! {
     }
 }
 
+/// A file whose checksum holds but whose content does not fit the scene (another node count
+/// under the right fingerprints) is rejected by `read_checked` and rebuilt by
+/// `load_or_build`, never served; huge counts in an intact file are errors before anything
+/// is allocated.
+#[test]
+fn counts_behind_a_valid_checksum_are_checked_against_the_scene() {
+    let (scene, vocab, cfg, p) = tiny_prepared();
+    let three = Vocabulary::from_names(["Box", "Apple", "Mug"]).unwrap();
+    let mut other = PreparedScene::build(&scene, &three, &cfg).unwrap();
+    other.fingerprints = p.fingerprints;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join(PreparedScene::file_name(&scene.name, &cfg));
+    other.write(&path).unwrap();
+    PreparedScene::read(&path).expect("intact as a file");
+    let e = PreparedScene::read_checked(&path, &scene, &vocab, &cfg).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("nodes: the file holds 3, the scene needs 2"),
+        "{e}"
+    );
+    let (q, how) = PreparedScene::load_or_build(dir.path(), &scene, &vocab, &cfg, &Silent).unwrap();
+    assert!(
+        matches!(how, Provenance::Rebuilt(ref why) if why.contains("nodes")),
+        "{how:?}"
+    );
+    assert_eq!(q, p);
+
+    // Each count of the preamble set to u32::MAX in turn, the checksum made valid again.
+    let bytes = p.to_bytes();
+    let start = super::format::reseal(&mut bytes.clone());
+    let name_end = start + 4 + p.scene.len();
+    let config_len = u32::from_le_bytes(bytes[name_end..name_end + 4].try_into().unwrap());
+    let nodes_at = name_end + 4 + config_len as usize;
+    for (at, what) in [(nodes_at, "nodes"), (nodes_at + 4, "objects")] {
+        let mut bad = bytes.clone();
+        bad[at..at + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+        super::format::reseal(&mut bad);
+        let e = PreparedScene::from_bytes(&bad).unwrap_err().to_string();
+        assert!(e.contains(what), "{what}: {e}");
+        std::fs::write(&path, &bad).unwrap();
+        let e = PreparedScene::read_checked(&path, &scene, &vocab, &cfg).unwrap_err();
+        assert!(e.to_string().contains(what), "{what}: {e}");
+    }
+}
+
 #[test]
 fn vocabularies_too_large_for_the_file_format_are_refused() {
     let names: Vec<String> = (0..=MAX_NODES).map(|i| format!("Node{i}")).collect();
