@@ -42,3 +42,14 @@ ready: fmt-check lint test doc bench-check
 # Run the CI script itself.
 ci:
     bash .ci/run
+
+# Fault trials: kill -9 at random moments, a full disk, a read-only run folder, two owners
+# (docs/RELIABILITY.md); the tmpfs trials need root. About a minute per ten trials.
+faults trials="20":
+    cargo build --release --locked -p objnav
+    python3 scripts/faults.py --trials {{trials}}
+
+# Coverage-guided fuzzing of every loader, RUNS executions each (needs nightly and
+# `cargo install cargo-fuzz`; docs/RELIABILITY.md).
+fuzz runs="1000000":
+    bash scripts/fuzz.sh {{runs}}

@@ -87,7 +87,8 @@ pub fn save(model: &AnyModel, path: &Path) -> Result<CheckpointMeta> {
         path: side.clone(),
         source,
     })?;
-    std::fs::write(&side, json).map_err(|source| Error::Io { path: side, source })?;
+    scene_core::temp::write_atomic(&side, json.as_bytes())
+        .map_err(|source| Error::Io { path: side, source })?;
     Ok(meta)
 }
 
@@ -102,7 +103,42 @@ pub fn read_meta(path: &Path) -> Result<CheckpointMeta> {
         path: side.clone(),
         reason: format!("cannot read the sidecar: {e}"),
     })?;
-    let value: serde_json::Value = serde_json::from_str(&text).map_err(|source| Error::Json {
+    parse_meta(&text, &side)
+}
+
+/// The largest size (width, count, channels) a checkpoint's configuration may hold: far above
+/// the paper's sizes (LSTM 512, 300-d embeddings), far below what would exhaust memory when the
+/// model is built from it.
+pub const MAX_SIZE: u64 = 8192;
+
+/// `Err` naming the first field of `v` (a configuration as JSON, at `at`) that is a size over
+/// [`MAX_SIZE`]; seeds are not sizes.
+fn check_sizes(v: &serde_json::Value, at: &str) -> std::result::Result<(), String> {
+    match v {
+        serde_json::Value::Object(map) => map
+            .iter()
+            .filter(|(k, _)| k.as_str() != "seed")
+            .try_for_each(|(k, x)| check_sizes(x, &format!("{at}.{k}"))),
+        serde_json::Value::Array(xs) => xs
+            .iter()
+            .enumerate()
+            .try_for_each(|(i, x)| check_sizes(x, &format!("{at}[{i}]"))),
+        serde_json::Value::Number(n) if n.as_u64().is_some_and(|n| n > MAX_SIZE) => Err(format!(
+            "{at} = {n}: a checkpoint's sizes are at most {MAX_SIZE}"
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// Parses the text of a sidecar (`side` names it in errors): format and version, then the
+/// metadata, whose configuration's sizes must lie within [`MAX_SIZE`] before any model is
+/// built from it.
+///
+/// # Errors
+/// As [`read_meta`].
+pub fn parse_meta(text: &str, side: &Path) -> Result<CheckpointMeta> {
+    let side = side.to_owned();
+    let value: serde_json::Value = serde_json::from_str(text).map_err(|source| Error::Json {
         path: side.clone(),
         source,
     })?;
@@ -115,6 +151,12 @@ pub fn read_meta(path: &Path) -> Result<CheckpointMeta> {
                 "sidecar format `{format}` version {version:?}, expected `{CHECKPOINT_FORMAT}` version {CHECKPOINT_VERSION}"
             ),
         });
+    }
+    if let Some(config) = value.get("config") {
+        check_sizes(config, "config").map_err(|reason| Error::Checkpoint {
+            path: side.clone(),
+            reason,
+        })?;
     }
     serde_json::from_value(value).map_err(|source| Error::Json { path: side, source })
 }
@@ -179,4 +221,37 @@ pub fn load_kind(
         });
     }
     load(path, device)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sidecar(hidden: u64, seed: u64) -> String {
+        format!(
+            r#"{{"format": "{CHECKPOINT_FORMAT}", "version": {CHECKPOINT_VERSION},
+            "kind": "mjolnir-o", "preset": null, "num_params": 1,
+            "config": {{"kind": "mjolnir-o", "config": {{"graph": {{"nodes": 101, "hidden": 32,
+            "features": 5, "output": 64}}, "action_width": 10, "hidden": {hidden}, "seed": {seed}}}}}}}"#
+        )
+    }
+
+    /// A sidecar's sizes are bounded before a model is built from it (a size of 10⁹ would
+    /// abort on allocation); a seed may be any number.
+    #[test]
+    fn sidecar_sizes_are_bounded_and_named() {
+        let side = Path::new("ep-1/model.json");
+        let meta = parse_meta(&sidecar(64, u64::MAX), side).unwrap();
+        assert_eq!(meta.kind, ModelKind::MjolnirO);
+        parse_meta(&sidecar(MAX_SIZE, 1), side).unwrap();
+        let e = parse_meta(&sidecar(1_000_000_000, 1), side)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("config.config.hidden = 1000000000") && e.contains("ep-1/model.json"),
+            "{e}"
+        );
+        let e = parse_meta("{\"format\": 1", side).unwrap_err().to_string();
+        assert!(e.contains("model.json"), "{e}");
+    }
 }

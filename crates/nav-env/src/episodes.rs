@@ -126,8 +126,16 @@ impl EpisodeSet {
     /// [`Error::Io`] or [`Error::Episodes`] naming the file and what is wrong.
     pub fn load(path: &Path) -> Result<EpisodeSet> {
         let text = std::fs::read_to_string(path).map_err(Error::io(path))?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses the text of an episode file; `path` names it in errors. See [`EpisodeSet::load`].
+    ///
+    /// # Errors
+    /// As [`EpisodeSet::load`].
+    pub fn parse(text: &str, path: &Path) -> Result<EpisodeSet> {
         let bad = |e: serde_json::Error| Error::Episodes(format!("{}: {e}", path.display()));
-        let value: serde_json::Value = serde_json::from_str(&text).map_err(bad)?;
+        let value: serde_json::Value = serde_json::from_str(text).map_err(bad)?;
         let set = if value.is_array() {
             EpisodeSet {
                 format: Self::FORMAT.into(),

@@ -439,8 +439,16 @@ impl RunConfig {
     /// [`Error::Io`] or [`Error::Config`] naming the file and the bad field.
     pub fn load(path: &std::path::Path) -> Result<RunConfig> {
         let text = std::fs::read_to_string(path).map_err(Error::io(path))?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses and validates the text of a configuration file; `path` names it in errors.
+    ///
+    /// # Errors
+    /// [`Error::Config`] naming the file and field.
+    pub fn parse(text: &str, path: &std::path::Path) -> Result<RunConfig> {
         let cfg: RunConfig =
-            toml::from_str(&text).map_err(|e| Error::Config(format!("{}: {e}", path.display())))?;
+            toml::from_str(text).map_err(|e| Error::Config(format!("{}: {e}", path.display())))?;
         cfg.validate()?;
         Ok(cfg)
     }
