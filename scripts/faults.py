@@ -44,8 +44,12 @@ def train_args(binary, out, prepared, *extra):
     ]
 
 
+# Errors as users see them, without Rust's backtraces.
+ENV = {**os.environ, "RUST_BACKTRACE": "0"}
+
+
 def run(args, **kw):
-    return subprocess.run(args, capture_output=True, text=True, **kw)
+    return subprocess.run(args, capture_output=True, text=True, env=ENV, **kw)
 
 
 def latest_episodes(out):
@@ -77,7 +81,7 @@ def kill_trial(binary, work, prepared, rng, i):
     """Start, kill -9 at a random moment, resume to the end; what happened."""
     out = work / f"kill-{i}"
     p = subprocess.Popen(train_args(binary, out, prepared), stdout=subprocess.DEVNULL,
-                         stderr=subprocess.PIPE, text=True)
+                         stderr=subprocess.PIPE, text=True, env=ENV)
     time.sleep(rng.uniform(0.3, 3.0))
     finished_first = p.poll() is not None
     p.send_signal(signal.SIGKILL)
@@ -162,7 +166,7 @@ def two_owner_trial(binary, work, prepared):
     """A second train on a folder being trained is refused; the first finishes unharmed."""
     out = work / "shared"
     first = subprocess.Popen(train_args(binary, out, prepared), stdout=subprocess.DEVNULL,
-                             stderr=subprocess.PIPE, text=True)
+                             stderr=subprocess.PIPE, text=True, env=ENV)
     deadline = time.time() + 30
     while not (out / ".lock").exists() and time.time() < deadline:
         time.sleep(0.05)
@@ -174,9 +178,19 @@ def two_owner_trial(binary, work, prepared):
     return [("two processes on one run folder", ok, last_line(second.stderr))]
 
 
+WORK = None  # the trials' temporary folder, shown as WORK in messages
+
+
 def last_line(text):
-    lines = [l for l in text.strip().splitlines() if l.strip()]
-    return lines[-1][:110] if lines else ""
+    """The error line of objnav's message (its last cause), shortened."""
+    if WORK:
+        text = text.replace(str(WORK), "WORK")
+    lines = [l.strip() for l in text.strip().splitlines()
+             if l.strip() and not l.startswith("objnav: using")]
+    lines = [l.split(": ", 1)[1] if l[:1].isdigit() and ": " in l else l
+             for l in lines if l != "Caused by:" and not l.startswith("trial ")]
+    said = ": ".join(lines[-2:]) if len(lines) > 1 else "".join(lines)
+    return said[:200]
 
 
 def main():
@@ -188,7 +202,9 @@ def main():
     if not args.binary.exists():
         sys.exit(f"{args.binary}: no objnav binary (cargo build --release -p objnav)")
     rng = random.Random(args.seed)
+    global WORK
     work = Path(tempfile.mkdtemp(prefix="objnav-faults-"))
+    WORK = work
     prepared = work / "prepared"
     try:
         warm = run(train_args(args.binary, work / "warm", prepared))

@@ -45,7 +45,8 @@ trap 'rm -rf "$prep"' EXIT
 file=$(ls "$prep"/*.prep | head -1)
 # Mode byte 0: the whole file; 1: a payload the target seals with a valid header (48 bytes).
 { printf '\000'; head -c 8192 "$file"; } > "$seeds/prepared_scene/whole-head"
-{ printf '\001'; tail -c +49 "$file" | head -c 8192; } > "$seeds/prepared_scene/payload-head"
+# (head before tail: tail reads all head writes, so no SIGPIPE trips pipefail.)
+{ printf '\001'; head -c $((48 + 8192)) "$file" | tail -c +49; } > "$seeds/prepared_scene/payload-head"
 
 cd fuzz
 cargo +nightly fuzz build -s none -O >/dev/null

@@ -11,6 +11,14 @@ fuzz_target!(|data: &[u8]| {
     let path = std::path::Path::new("fuzz.json");
     if let Ok(objects) = scene_core::parse_objects(text, path, None) {
         let points = vec![GridPoint { x: 0, z: 0 }, GridPoint { x: 1, z: 0 }];
-        let _ = Scene::from_parts("fuzz".into(), None, RoomType::Kitchen, objects, points, 0.25, path);
+        let _ = Scene::from_parts(
+            "fuzz".into(),
+            None,
+            RoomType::Kitchen,
+            objects,
+            points,
+            0.25,
+            path,
+        );
     }
 });

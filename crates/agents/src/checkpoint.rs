@@ -56,8 +56,8 @@ pub fn sidecar_path(path: &Path) -> PathBuf {
 /// Writes the weights and the sidecar of `model`.
 ///
 /// # Errors
-/// [`Error::Io`] when a file cannot be written, [`Error::Checkpoint`] when burn cannot encode
-/// the record.
+/// [`Error::Io`] when a file cannot be written, [`Error::Save`] when burn cannot encode or
+/// write the record.
 pub fn save(model: &AnyModel, path: &Path) -> Result<CheckpointMeta> {
     let config = model.config();
     let meta = CheckpointMeta {
@@ -75,13 +75,10 @@ pub fn save(model: &AnyModel, path: &Path) -> Result<CheckpointMeta> {
             source,
         })?;
     }
-    model
-        .clone()
-        .save_file(&weights)
-        .map_err(|e| Error::Checkpoint {
-            path: weights.clone(),
-            reason: e.to_string(),
-        })?;
+    model.clone().save_file(&weights).map_err(|e| Error::Save {
+        path: weights.clone(),
+        reason: e.to_string(),
+    })?;
     let side = sidecar_path(path);
     let json = serde_json::to_string_pretty(&meta).map_err(|source| Error::Json {
         path: side.clone(),

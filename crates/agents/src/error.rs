@@ -58,6 +58,14 @@ pub enum Error {
         /// What is wrong.
         reason: String,
     },
+    /// A checkpoint's weights could not be written (a full disk, a read-only folder).
+    #[error("{}: cannot write the checkpoint's weights: {reason}", path.display())]
+    Save {
+        /// The weights file.
+        path: PathBuf,
+        /// The cause, as the recorder reports it.
+        reason: String,
+    },
     /// A checkpoint holds another model than the caller asked for.
     #[error(
         "{}: checkpoint holds a `{found}` model, expected `{expected}`",

@@ -57,10 +57,12 @@ fn sanitize_nonfinite(text: &str) -> Cow<'_, str> {
             i += 1;
             continue;
         }
-        let rest = &text[i..];
+        // Bytes, not `&text[i..]`: outside a string, `i` may sit inside a multi-byte
+        // character of malformed JSON (found by fuzzing), and the tokens are ASCII.
+        let rest = &bytes[i..];
         let token = ["-Infinity", "Infinity", "NaN"]
             .into_iter()
-            .find(|t| rest.starts_with(t));
+            .find(|t| rest.starts_with(t.as_bytes()));
         if let Some(t) = token {
             out.push_str(&text[last..i]);
             out.push('"');

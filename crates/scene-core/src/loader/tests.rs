@@ -103,6 +103,22 @@ fn nan_coordinates_are_non_finite_errors() {
     ));
 }
 
+/// Found by fuzzing (`fuzz/`, target `scene_json`): a multi-byte character outside any
+/// string in a dump that also holds `NaN` panicked on a char boundary instead of being a
+/// JSON error.
+#[test]
+fn non_ascii_outside_strings_is_a_json_error_not_a_panic() {
+    for text in [
+        "[{\"x\": \u{2ff}NaN}]",
+        "[\u{2ff}, NaN]",
+        "[NaN\u{2ff}]",
+        "\u{2ff}Infinity",
+    ] {
+        let err = parse_objects(text, p(), None).unwrap_err();
+        assert!(matches!(err, Error::Json { .. }), "{text}: {err}");
+    }
+}
+
 #[test]
 fn unknown_types_and_parents_are_typed_errors() {
     let a = obj("Robot|1", "Robot", "null");
