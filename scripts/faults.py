@@ -135,6 +135,21 @@ def full_disk_trials(binary, work, prepared):
         left = [p.name for p in (disk / "prepared").glob("*")] if (disk / "prepared").exists() else []
         ok = ok and not any(".tmp" in n for n in left)
         results.append(("full disk as prepared cache", ok, last_line(r.stderr)))
+        # Pictures onto the full disk: an error, and no empty or partial PNG left.
+        for name, args in [
+            ("full disk: render", ["render", "FloorPlan1", "--pose=1.0,1.5,225,30",
+                                   "--resolution", "300", "--out", str(disk / "render")]),
+            ("full disk: scene show", ["scene", "show", "FloorPlan201", "--png",
+                                       str(disk / "map.png")]),
+        ]:
+            for p in disk.iterdir():
+                shutil.rmtree(p) if p.is_dir() else p.unlink()
+            (disk / "ballast").write_bytes(b"\0" * (1024 * 1024 - 8 * 1024))
+            r = run([str(binary), *args])
+            pngs = list(disk.rglob("*.png")) + [p for p in disk.rglob("*") if ".tmp" in p.name]
+            ok = r.returncode != 0 and "panicked" not in r.stderr and not pngs
+            said = last_line(r.stderr) + (f" (left: {[p.name for p in pngs]})" if pngs else "")
+            results.append((name, ok, said))
     finally:
         umount(disk)
     return results
