@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Training and test figures of groups of runs (run folders or their records), mean ± std.
 
-For each group (LABEL=GLOB of run folders), one Markdown row: the training success rate of
+For each group (LABEL=GLOB of run folders, or several globs separated by spaces), one
+Markdown row: the training success rate of
 the log window ending at each of the given episode counts (train.jsonl), the mean episode
 length and partial reward per episode (the `partial_target` + `partial_parents` terms) of
 the last window, and the test SR and SPL of selection.json (L >= 1):
@@ -39,7 +40,7 @@ def cell(values, scale=100.0, digits=1):
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--episodes", required=True, help="comma-separated training episodes")
-    p.add_argument("groups", nargs="+", help="LABEL=GLOB of run folders")
+    p.add_argument("groups", nargs="+", help="LABEL=GLOB [GLOB ...] of run folders")
     args = p.parse_args()
     marks = [int(s) for s in args.episodes.split(",")]
     head = [f"train SR at {m // 1000}k" for m in marks]
@@ -48,7 +49,9 @@ def main():
     print("|---" * (len(head) + 2) + "|")
     for group in args.groups:
         label, _, pattern = group.partition("=")
-        runs = sorted(r for r in glob.glob(pattern) if os.path.isfile(f"{r}/train.jsonl"))
+        # Several globs, separated by spaces, make one group (seeds kept in two sweeps).
+        found = {r for pat in pattern.split() for r in glob.glob(pat)}
+        runs = sorted(r for r in found if os.path.isfile(f"{r}/train.jsonl"))
         if not runs:
             sys.exit(f"{label}: no run folder matches {pattern}")
         logs, tests = [], []
