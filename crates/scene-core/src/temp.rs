@@ -1,14 +1,15 @@
 //! Temporary files left behind by killed writers.
 //!
-//! objnav's atomic writers write `NAME.tmpPID` (or `.NAME.tmpPID`) beside their target and
-//! rename it into place; a writer killed in between leaves that file. The next run of the
+//! objnav's atomic writers write `.NAME.N.tmpPID` (earlier versions `NAME.tmpPID`) beside
+//! their target and rename it into place; a writer killed in between leaves that file. The next run of the
 //! same folder removes the ones whose process no longer runs ([`remove_stale`]); a live
 //! writer's file (another process preparing the same cache) is never touched.
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
-/// Writes `bytes` to `path` atomically: to `.NAME.tmpPID` beside it, flushed to disk, then
+/// Writes `bytes` to `path` atomically: to `.NAME.N.tmpPID` beside it (`N` counts this
+/// process's writes, so concurrent writers of one file never share it), flushed to disk, then
 /// renamed over `path`, so readers see the old file or the new one and never a partial one,
 /// even if the process is killed or the disk fills. Every failure is returned (a full disk
 /// fails the write or the flush, and the temporary file is removed); the folder is created
@@ -25,7 +26,11 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let name = path
         .file_name()
         .map_or_else(|| "file".into(), |n| n.to_string_lossy().into_owned());
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+    // Unique per write, not only per process: two threads of one process writing the same
+    // file (a sweep's parallel runs preparing one scene) must not share a temporary file.
+    static WRITES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = WRITES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tmp = dir.join(format!(".{name}.{n}.tmp{}", std::process::id()));
     let written = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
@@ -115,6 +120,19 @@ mod tests {
             .map(|e| e.unwrap().file_name().into_string().unwrap())
             .collect();
         assert!(names.iter().all(|n| temp_pid(n).is_none()), "{names:?}");
+        // Threads of one process writing one file at once: every write succeeds.
+        let shared = dir.path().join("sub/shared.bin");
+        std::thread::scope(|s| {
+            for k in 0..8u8 {
+                let shared = &shared;
+                s.spawn(move || {
+                    for _ in 0..20 {
+                        write_atomic(shared, &[k; 4096]).unwrap();
+                    }
+                });
+            }
+        });
+        assert_eq!(std::fs::read(&shared).unwrap().len(), 4096);
     }
 
     #[test]
