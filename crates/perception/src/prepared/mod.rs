@@ -275,14 +275,7 @@ impl PreparedScene {
     /// [`Error::Io`] when it cannot be read, [`Error::Prepared`] when it is not a valid file
     /// of this version.
     pub fn read(path: &Path) -> Result<Self> {
-        let bytes = std::fs::read(path).map_err(|source| Error::Io {
-            path: path.to_owned(),
-            source,
-        })?;
-        Self::from_bytes(&bytes).map_err(|reason| Error::Prepared {
-            path: path.to_owned(),
-            reason,
-        })
+        Self::read_expecting(path, None)
     }
 
     /// As [`PreparedScene::read`], and checks that the file was made from exactly this scene,
@@ -299,17 +292,22 @@ impl PreparedScene {
         vocab: &Vocabulary,
         cfg: &PerceptionConfig,
     ) -> Result<Self> {
-        let bytes = std::fs::read(path).map_err(|source| Error::Io {
-            path: path.to_owned(),
-            source,
-        })?;
         let expect = format::Expected {
             scene,
             nodes: vocab.len(),
             config: cfg,
             fingerprints: Fingerprints::of(scene, vocab, cfg),
         };
-        Self::parse(&bytes, Some(&expect)).map_err(|reason| Error::Prepared {
+        Self::read_expecting(path, Some(&expect))
+    }
+
+    /// Reads and parses `path`, checked against `expect` when given; errors name the file.
+    fn read_expecting(path: &Path, expect: Option<&format::Expected<'_>>) -> Result<Self> {
+        let bytes = std::fs::read(path).map_err(|source| Error::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        Self::parse(&bytes, expect).map_err(|reason| Error::Prepared {
             path: path.to_owned(),
             reason,
         })
