@@ -272,14 +272,9 @@ impl Priors {
     /// [`Error::UnknownTarget`] when none exists.
     pub fn target_glove(&self, target: impl Into<Target>) -> Result<&[f32]> {
         let target = target.into();
-        let v = match target {
-            Target::Type(t) => self
-                .vocab
-                .node_of(t)
-                .and_then(|n| self.glove_v1(self.vocab.name(n))),
-            Target::Group(_) => None,
-        };
-        v.or_else(|| self.glove_v1(target.name()))
+        self.vocab
+            .glove_keys(target)
+            .find_map(|k| self.glove_v1(k))
             .ok_or(Error::UnknownTarget(target))
     }
 

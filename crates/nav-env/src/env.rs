@@ -229,6 +229,13 @@ impl NavEnv {
         self.steps
     }
 
+    /// The episode's optimal length `L` (the node count of a shortest path to a state seeing
+    /// the target: optimal actions + Done), `None` when no such state is reachable; what
+    /// [`EpisodeResult::optimal`] will say.
+    pub fn optimal(&self) -> Option<u32> {
+        self.optimal
+    }
+
     /// Scene index in the set.
     pub fn scene(&self) -> usize {
         self.scene

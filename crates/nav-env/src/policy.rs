@@ -12,6 +12,8 @@ use rand_chacha::ChaCha8Rng;
 use scene_core::{Action, NUM_ACTIONS};
 
 use crate::Result;
+use crate::env::NavEnv;
+use crate::scenes::SceneSet;
 use crate::vec_env::VecEnv;
 
 /// Chooses one action per environment of a [`VecEnv`].
@@ -59,14 +61,20 @@ impl RandomPolicy {
             rng: ChaCha8Rng::seed_from_u64(seed),
         }
     }
+
+    /// Draws one action per entry of `actions`, in order: the stream [`Policy::act`] uses, for
+    /// drivers that step environments without a [`VecEnv`] (the Python package).
+    pub fn fill(&mut self, actions: &mut [Action]) {
+        for a in actions.iter_mut() {
+            *a = Action::ALL[self.rng.random_range(0..NUM_ACTIONS)];
+        }
+    }
 }
 
 impl Policy for RandomPolicy {
     fn act(&mut self, envs: &VecEnv<'_>, actions: &mut [Action]) -> Result<()> {
         debug_assert_eq!(actions.len(), envs.num_envs());
-        for a in actions.iter_mut() {
-            *a = Action::ALL[self.rng.random_range(0..NUM_ACTIONS)];
-        }
+        self.fill(actions);
         Ok(())
     }
 }
@@ -81,8 +89,13 @@ pub struct OraclePolicy;
 impl OraclePolicy {
     /// The oracle's action in slot `i` of `envs`.
     pub fn action(envs: &VecEnv<'_>, i: usize) -> Action {
-        let env = envs.env(i);
-        let graph = &envs.scenes().tasks()[env.scene()].graph;
+        Self::action_for(envs.scenes(), envs.env(i))
+    }
+
+    /// The oracle's action for `env`, an environment over `set` (for drivers that step
+    /// environments without a [`VecEnv`]).
+    pub fn action_for(set: &SceneSet, env: &NavEnv) -> Action {
+        let graph = &set.tasks()[env.scene()].graph;
         let d = env.distances();
         let here = env.state();
         match d.actions(here) {
@@ -165,6 +178,33 @@ mod tests {
         let s = Summary::of(&a, PathMetric::Actions);
         assert!(s.all.success < 0.5, "{s:?}");
         assert!(s.all.spl <= s.all.success);
+    }
+
+    #[test]
+    fn fill_draws_the_stream_act_draws_and_action_for_is_the_oracle() {
+        let (set, reward) = (world(), binary());
+        let list = episodes(6, 4);
+        let mut source = crate::EpisodeList::new(&list, StepLimits::default());
+        let mut envs = VecEnv::new(set, &reward, 3).unwrap();
+        envs.reset(&mut source).unwrap();
+        let (mut a, mut b) = (RandomPolicy::new(9), RandomPolicy::new(9));
+        for _ in 0..20 {
+            let mut x = [Action::Done; 3];
+            let mut y = [Action::Done; 3];
+            a.act(&envs, &mut x).unwrap();
+            b.fill(&mut y);
+            assert_eq!(x, y);
+        }
+        for i in 0..3 {
+            assert_eq!(
+                OraclePolicy::action(&envs, i),
+                OraclePolicy::action_for(set, envs.env(i))
+            );
+            assert_eq!(
+                envs.env(i).optimal(),
+                envs.env(i).distances().episode_len(envs.env(i).state())
+            );
+        }
     }
 
     #[test]

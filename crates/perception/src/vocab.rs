@@ -30,7 +30,7 @@
 
 use std::path::{Path, PathBuf};
 
-use scene_core::{DataDir, NUM_OBJECT_TYPES, ObjectType};
+use scene_core::{DataDir, NUM_OBJECT_TYPES, ObjectType, Target};
 
 use crate::{Error, Result};
 
@@ -154,6 +154,20 @@ impl Vocabulary {
         (n != NO_NODE).then_some(usize::from(n))
     }
 
+    /// The names under which a GloVe table keyed by v1 names (MJOLNIR's) holds `target`'s
+    /// vector, best first: a type's node name (which maps renamed types such as `DiningTable`
+    /// to `TableTop`), then the target's own name (a type without a node, or a group such as
+    /// `Lamp`, which stands for its v1 type).
+    pub fn glove_keys(&self, target: impl Into<Target>) -> impl Iterator<Item = &str> + '_ {
+        let target = target.into();
+        let node = match target {
+            Target::Type(t) => self.node_of(t).map(|n| self.name(n)),
+            Target::Group(_) => None,
+        };
+        let own = Some(target.name()).filter(|n| Some(*n) != node);
+        node.into_iter().chain(own)
+    }
+
     /// The node whose v1 name is `name`.
     pub fn node_named(&self, name: &str) -> Option<usize> {
         self.names.iter().position(|n| n == name)
@@ -211,6 +225,19 @@ mod tests {
         assert!(v.types_of(v.node_named("Lamp").unwrap()).is_empty());
         assert!(v.node_of(ObjectType::Cart).is_some());
         assert!(v.node_of(ObjectType::ShowerDoor).is_some());
+    }
+
+    #[test]
+    fn glove_keys_try_the_node_then_the_targets_own_name() {
+        let v = real();
+        let keys = |t: Target| v.glove_keys(t).collect::<Vec<_>>();
+        assert_eq!(
+            keys(ObjectType::DiningTable.into()),
+            ["TableTop", "DiningTable"]
+        );
+        assert_eq!(keys(ObjectType::Apple.into()), ["Apple"]);
+        assert_eq!(keys(ObjectType::Floor.into()), ["Floor"]);
+        assert_eq!(keys(Target::Group(scene_core::TargetGroup::Lamp)), ["Lamp"]);
     }
 
     #[test]

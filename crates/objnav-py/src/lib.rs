@@ -1,0 +1,35 @@
+//! The native part of objnav's Python package (`objnav._objnav`); the Python part
+//! (`crates/objnav-py/python/objnav/`) wraps it in Gymnasium's `VectorEnv` interface and the
+//! evaluation protocol. Users import `objnav`, not this module.
+//!
+//! - `VecCore` (`vector.rs`): `B` environments with auto-reset that write observations into
+//!   NumPy arrays in place, stepped without the GIL;
+//! - `RandomCore`: nav-env's seeded random policy (the stream of `objnav eval --policy random`);
+//! - `RewardCore` (`reward.rs`): one reward of reward-shaping on the caller's own data;
+//! - `native_baseline`: nav-env's own evaluation loop with a baseline, for the tests.
+//!
+//! Errors reach Python as `ValueError` (bad input: file, field and reason) or `RuntimeError`.
+
+use pyo3::prelude::*;
+
+mod reward;
+mod vector;
+mod world;
+
+/// The action names in index order (`objnav.ACTIONS`).
+fn action_names() -> Vec<&'static str> {
+    scene_core::Action::ALL.iter().map(|a| a.name()).collect()
+}
+
+#[pymodule]
+fn _objnav(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<vector::VecCore>()?;
+    m.add_class::<vector::RandomCore>()?;
+    m.add_class::<reward::RewardCore>()?;
+    m.add_function(wrap_pyfunction!(vector::native_baseline, m)?)?;
+    m.add("ACTIONS", action_names())?;
+    m.add("TERMS", vector::TERM_NAMES.to_vec())?;
+    m.add("GLOVE_DIM", world::GLOVE_DIM)?;
+    m.add("REWARD_KINDS", reward_shaping::kind_names().to_vec())?;
+    Ok(())
+}

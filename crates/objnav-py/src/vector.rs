@@ -1,0 +1,1033 @@
+//! `VecCore`: `B` navigation environments stepped in lockstep with auto-reset, writing
+//! observations and per-step information straight into NumPy arrays the Python side allocated
+//! once. Python's `objnav.VectorEnv` wraps it in Gymnasium's `VectorEnv` interface.
+//!
+//! The stepping rule is `nav_env::VecEnv`'s, slot for slot (actions applied in slot order, a
+//! slot whose episode ended takes the next episode of the source at once), so that a seeded
+//! random policy driven from Python scores exactly what `objnav eval --policy random` scores on
+//! the same episodes: the Python tests check it against `nav_env::play`. It is a separate type
+//! because `VecEnv` borrows its scenes and reward, which a Python object cannot.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use nav_env::episodes::{Episode, EpisodeSet, SceneTask, TrainSampler};
+use nav_env::metrics::{EpisodeResult, PathMetric, Summary};
+use nav_env::{EpisodeSource, EpisodeStart, NavEnv, OraclePolicy, RandomPolicy, StepLimits};
+use numpy::{
+    PyReadonlyArray1, PyReadwriteArray1, PyReadwriteArray2, PyReadwriteArray3, PyReadwriteArray4,
+};
+use perception::{CELLS, CONTEXT_COLS};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use reward_shaping::{PriorConfig, RewardConfig, RewardTerms, TargetSet};
+use scene_core::{Action, NUM_ACTIONS, SceneId, Split, SplitPart};
+
+use crate::world::{GLOVE_DIM, Result, World, WorldSpec};
+
+/// Names of the reward terms, in the column order of the `terms` arrays.
+pub(crate) const TERM_NAMES: [&str; 5] = [
+    "step_penalty",
+    "success",
+    "partial_target",
+    "partial_parents",
+    "shaping",
+];
+
+pub(crate) fn term_row(t: &RewardTerms) -> [f32; 5] {
+    [
+        t.step_penalty,
+        t.success,
+        t.partial_target,
+        t.partial_parents,
+        t.shaping,
+    ]
+}
+
+/// Where the episodes come from.
+enum Source {
+    /// The reference's training sampler over the loaded scenes: endless.
+    Sampler {
+        sampler: Box<TrainSampler>,
+        targets: TargetSet,
+        /// A fixed step limit, else the limits by part and room type.
+        max_steps: Option<u32>,
+        limits: StepLimits,
+        train: bool,
+        count: u64,
+    },
+    /// A fixed list, in order; once through (evaluation) or round and round.
+    List {
+        episodes: Vec<Episode>,
+        limits: StepLimits,
+        max_steps: Option<u32>,
+        next: u64,
+        cycle: bool,
+    },
+}
+
+/// The targets of a target set, as nav-env's sampler wants them.
+fn targets_of(set: TargetSet) -> impl Fn(scene_core::RoomType) -> &'static [scene_core::Target] {
+    move |room| set.targets(room)
+}
+
+impl Source {
+    fn new_sampler(
+        tasks: &[SceneTask],
+        targets: TargetSet,
+        seed: u64,
+        max_steps: Option<u32>,
+        train: bool,
+    ) -> Result<Source> {
+        let sampler =
+            TrainSampler::new(tasks, &targets_of(targets), seed).map_err(|e| e.to_string())?;
+        Ok(Source::Sampler {
+            sampler: Box::new(sampler),
+            targets,
+            max_steps,
+            limits: StepLimits::default(),
+            train,
+            count: 0,
+        })
+    }
+}
+
+impl EpisodeSource for Source {
+    fn next_episode(&mut self, set: &nav_env::SceneSet) -> nav_env::Result<Option<EpisodeStart>> {
+        match self {
+            Source::Sampler {
+                sampler,
+                targets,
+                max_steps,
+                limits,
+                train,
+                count,
+            } => {
+                let (scene, start, target) = sampler.sample(set.tasks(), &targets_of(*targets));
+                *count += 1;
+                let room = set.tasks()[scene].room();
+                let cap = max_steps.unwrap_or(if *train {
+                    limits.train
+                } else {
+                    limits.eval_for(room)
+                });
+                Ok(Some(EpisodeStart {
+                    id: *count - 1,
+                    scene,
+                    start,
+                    target,
+                    max_steps: cap,
+                }))
+            }
+            Source::List {
+                episodes,
+                limits,
+                max_steps,
+                next,
+                cycle,
+            } => {
+                let n = episodes.len() as u64;
+                if n == 0 || (!*cycle && *next >= n) {
+                    return Ok(None);
+                }
+                let id = *next;
+                let e = &episodes[(id % n) as usize];
+                let scene = set.index_of(e.scene).ok_or_else(|| {
+                    nav_env::Error::Episodes(format!(
+                        "episode {id}: scene {} is not loaded",
+                        e.scene
+                    ))
+                })?;
+                *next += 1;
+                Ok(Some(EpisodeStart {
+                    id,
+                    scene,
+                    start: e.start.state()?,
+                    target: e.target,
+                    max_steps: max_steps.unwrap_or(limits.eval_for(e.scene.room_type())),
+                }))
+            }
+        }
+    }
+}
+
+/// The observation arrays, one row per environment (Python's `obs` dict; the same layout for
+/// the final observations of the episodes that ended).
+#[derive(FromPyObject)]
+#[pyo3(from_item_all)]
+pub(crate) struct ObsArrays<'py> {
+    semantic: PyReadwriteArray4<'py, u8>,
+    depth: PyReadwriteArray3<'py, f32>,
+    context: PyReadwriteArray3<'py, f32>,
+    target: PyReadwriteArray2<'py, f32>,
+    target_id: PyReadwriteArray1<'py, i64>,
+    depth_frame: Option<PyReadwriteArray3<'py, f32>>,
+    instance_frame: Option<PyReadwriteArray3<'py, u16>>,
+}
+
+/// The per-step arrays (rewards, flags, the current and the finished episodes' information).
+#[derive(FromPyObject)]
+#[pyo3(from_item_all)]
+pub(crate) struct OutArrays<'py> {
+    reward: PyReadwriteArray1<'py, f32>,
+    terminated: PyReadwriteArray1<'py, bool>,
+    truncated: PyReadwriteArray1<'py, bool>,
+    active: PyReadwriteArray1<'py, bool>,
+    starts: PyReadwriteArray1<'py, bool>,
+    episode_id: PyReadwriteArray1<'py, i64>,
+    optimal_length: PyReadwriteArray1<'py, i64>,
+    steps: PyReadwriteArray1<'py, i64>,
+    terms: PyReadwriteArray2<'py, f32>,
+    final_episode_id: PyReadwriteArray1<'py, i64>,
+    final_success: PyReadwriteArray1<'py, bool>,
+    final_length: PyReadwriteArray1<'py, i64>,
+    final_optimal_length: PyReadwriteArray1<'py, i64>,
+    final_spl: PyReadwriteArray1<'py, f32>,
+    final_return: PyReadwriteArray1<'py, f32>,
+    final_optimal_metres: PyReadwriteArray1<'py, f32>,
+    final_travelled_metres: PyReadwriteArray1<'py, f32>,
+}
+
+/// Mutable slices of [`ObsArrays`], checked against the sizes.
+struct Obs<'a> {
+    semantic: &'a mut [u8],
+    depth: &'a mut [f32],
+    context: &'a mut [f32],
+    target: &'a mut [f32],
+    target_id: &'a mut [i64],
+    depth_frame: Option<&'a mut [f32]>,
+    instance_frame: Option<&'a mut [u16]>,
+}
+
+struct Out<'a> {
+    reward: &'a mut [f32],
+    terminated: &'a mut [bool],
+    truncated: &'a mut [bool],
+    active: &'a mut [bool],
+    starts: &'a mut [bool],
+    episode_id: &'a mut [i64],
+    optimal_length: &'a mut [i64],
+    steps: &'a mut [i64],
+    terms: &'a mut [f32],
+    final_episode_id: &'a mut [i64],
+    final_success: &'a mut [bool],
+    final_length: &'a mut [i64],
+    final_optimal_length: &'a mut [i64],
+    final_spl: &'a mut [f32],
+    final_return: &'a mut [f32],
+    final_optimal_metres: &'a mut [f32],
+    final_travelled_metres: &'a mut [f32],
+}
+
+fn slice<'a, T: numpy::Element, D: numpy::ndarray::Dimension>(
+    a: &'a mut numpy::PyReadwriteArray<'_, T, D>,
+    name: &str,
+    len: usize,
+) -> PyResult<&'a mut [T]> {
+    let s = a
+        .as_slice_mut()
+        .map_err(|_| PyValueError::new_err(format!("array `{name}` is not C-contiguous")))?;
+    if s.len() != len {
+        return Err(PyValueError::new_err(format!(
+            "array `{name}` has {} values, expected {len}",
+            s.len()
+        )));
+    }
+    Ok(s)
+}
+
+/// The sizes of one row of each observation array.
+#[derive(Clone, Copy)]
+struct Sizes {
+    b: usize,
+    semantic: usize,
+    context: usize,
+    frame: usize,
+}
+
+impl ObsArrays<'_> {
+    fn views(&mut self, z: Sizes) -> PyResult<Obs<'_>> {
+        let depth_frame = match self.depth_frame.as_mut() {
+            Some(a) if z.frame > 0 => Some(slice(a, "depth_frame", z.b * z.frame)?),
+            _ => None,
+        };
+        let instance_frame = match self.instance_frame.as_mut() {
+            Some(a) if z.frame > 0 => Some(slice(a, "instance_frame", z.b * z.frame)?),
+            _ => None,
+        };
+        Ok(Obs {
+            semantic: slice(&mut self.semantic, "semantic", z.b * z.semantic)?,
+            depth: slice(&mut self.depth, "depth", z.b * CELLS)?,
+            context: slice(&mut self.context, "context", z.b * z.context)?,
+            target: slice(&mut self.target, "target", z.b * GLOVE_DIM)?,
+            target_id: slice(&mut self.target_id, "target_id", z.b)?,
+            depth_frame,
+            instance_frame,
+        })
+    }
+}
+
+impl OutArrays<'_> {
+    fn views(&mut self, b: usize) -> PyResult<Out<'_>> {
+        Ok(Out {
+            reward: slice(&mut self.reward, "reward", b)?,
+            terminated: slice(&mut self.terminated, "terminated", b)?,
+            truncated: slice(&mut self.truncated, "truncated", b)?,
+            active: slice(&mut self.active, "active", b)?,
+            starts: slice(&mut self.starts, "starts", b)?,
+            episode_id: slice(&mut self.episode_id, "episode_id", b)?,
+            optimal_length: slice(&mut self.optimal_length, "optimal_length", b)?,
+            steps: slice(&mut self.steps, "steps", b)?,
+            terms: slice(&mut self.terms, "terms", b * TERM_NAMES.len())?,
+            final_episode_id: slice(&mut self.final_episode_id, "final_episode_id", b)?,
+            final_success: slice(&mut self.final_success, "final_success", b)?,
+            final_length: slice(&mut self.final_length, "final_length", b)?,
+            final_optimal_length: slice(&mut self.final_optimal_length, "final_optimal_length", b)?,
+            final_spl: slice(&mut self.final_spl, "final_spl", b)?,
+            final_return: slice(&mut self.final_return, "final_return", b)?,
+            final_optimal_metres: slice(&mut self.final_optimal_metres, "final_optimal_metres", b)?,
+            final_travelled_metres: slice(
+                &mut self.final_travelled_metres,
+                "final_travelled_metres",
+                b,
+            )?,
+        })
+    }
+}
+
+fn value_error(e: String) -> PyErr {
+    PyValueError::new_err(e)
+}
+
+/// `B` environments with auto-reset over one world (see the module docs).
+#[pyclass(module = "objnav._objnav")]
+pub(crate) struct VecCore {
+    world: World,
+    envs: Vec<NavEnv>,
+    playing: Vec<Option<u64>>,
+    starts: Vec<bool>,
+    glove: Vec<Arc<[f32]>>,
+    source: Source,
+    /// Kept to rebuild the source on `reset(seed)`.
+    targets: TargetSet,
+    train: bool,
+    max_steps: Option<u32>,
+    /// Results of a once-through list, by episode.
+    results: Vec<Option<EpisodeResult>>,
+    /// Each slot's result of its last finished episode, while it is collected.
+    record: bool,
+    scratch: Vec<Action>,
+}
+
+fn parse<T: std::str::FromStr>(what: &str, s: &str) -> PyResult<T>
+where
+    T::Err: std::fmt::Display,
+{
+    s.parse()
+        .map_err(|e| PyValueError::new_err(format!("{what} `{s}`: {e}")))
+}
+
+fn json<T: serde::de::DeserializeOwned>(what: &str, text: &str) -> PyResult<T> {
+    serde_json::from_str(text).map_err(|e| PyValueError::new_err(format!("{what}: {e}")))
+}
+
+#[pymethods]
+impl VecCore {
+    /// Loads the world and builds `num_envs` environments; see `objnav.make_vec`.
+    #[new]
+    #[pyo3(signature = (
+        *, num_envs, split="paper", part="train", scenes=None, episodes=None, generate=None,
+        cycle=true, resolution=300, reward="{\"kind\":\"binary\"}", prior=None, targets="paper",
+        max_steps=None, seed=0, frames=0, data_dir=None, prepared_dir=None, verbose=true,
+    ))]
+    #[expect(clippy::too_many_arguments, reason = "Python keyword arguments")]
+    fn new(
+        py: Python<'_>,
+        num_envs: usize,
+        split: &str,
+        part: &str,
+        scenes: Option<Vec<String>>,
+        episodes: Option<PathBuf>,
+        generate: Option<(usize, u64)>,
+        cycle: bool,
+        resolution: u32,
+        reward: &str,
+        prior: Option<&str>,
+        targets: &str,
+        max_steps: Option<u32>,
+        seed: u64,
+        frames: u32,
+        data_dir: Option<PathBuf>,
+        prepared_dir: Option<PathBuf>,
+        verbose: bool,
+    ) -> PyResult<VecCore> {
+        if !(1..=nav_env::episodes::MAX_PER_ROOM).contains(&num_envs) {
+            return Err(PyValueError::new_err(format!(
+                "num_envs {num_envs}: expected 1..={}",
+                nav_env::episodes::MAX_PER_ROOM
+            )));
+        }
+        if max_steps == Some(0) {
+            return Err(PyValueError::new_err("max_steps 0: expected at least 1"));
+        }
+        let split: Split = parse("split", split)?;
+        let part: SplitPart = parse("part", part)?;
+        let target_set: TargetSet = json("targets", &format!("\"{targets}\""))?;
+        let reward: RewardConfig = json("reward", reward)?;
+        let prior: PriorConfig = prior.map_or(Ok(PriorConfig::default()), |p| json("prior", p))?;
+        let file = episodes
+            .as_ref()
+            .map(|p| {
+                EpisodeSet::load(p)
+                    .map_err(|e| PyValueError::new_err(format!("{}: {e}", p.display())))
+            })
+            .transpose()?;
+        let scene_ids: Vec<SceneId> = match (&scenes, &file) {
+            (Some(names), _) => names
+                .iter()
+                .map(|n| parse("scene", n))
+                .collect::<PyResult<_>>()?,
+            (None, Some(f)) => {
+                let mut ids: Vec<SceneId> = f.episodes.iter().map(|e| e.scene).collect();
+                ids.sort_unstable();
+                ids.dedup();
+                ids
+            }
+            (None, None) => split.scenes(part, None),
+        };
+        let spec = WorldSpec {
+            data_dir,
+            prepared_dir,
+            scenes: scene_ids,
+            resolution,
+            reward,
+            prior,
+            split,
+            frames,
+            verbose,
+        };
+        let world = py.detach(|| World::load(spec)).map_err(value_error)?;
+        let train = part == SplitPart::Train;
+        let list = match (file, generate) {
+            (Some(f), _) => Some(f.episodes),
+            (None, Some((per_room, eseed))) => {
+                let set = nav_env::episodes::generate(
+                    world.set.tasks(),
+                    &targets_of(target_set),
+                    split,
+                    part,
+                    per_room,
+                    eseed,
+                )
+                .map_err(|e| PyValueError::new_err(e.to_string()))?;
+                Some(set.episodes)
+            }
+            (None, None) => None,
+        };
+        let source = match list {
+            Some(episodes) => {
+                world
+                    .set
+                    .check(&episodes)
+                    .map_err(|e| PyValueError::new_err(e.to_string()))?;
+                Source::List {
+                    episodes,
+                    limits: StepLimits::default(),
+                    max_steps,
+                    next: 0,
+                    cycle,
+                }
+            }
+            None => Source::new_sampler(world.set.tasks(), target_set, seed, max_steps, train)
+                .map_err(value_error)?,
+        };
+        let envs = (0..num_envs)
+            .map(|_| NavEnv::new(&world.set, &world.reward))
+            .collect();
+        let zero: Arc<[f32]> = vec![0.0; GLOVE_DIM].into();
+        Ok(VecCore {
+            world,
+            envs,
+            playing: vec![None; num_envs],
+            starts: vec![true; num_envs],
+            glove: vec![zero; num_envs],
+            source,
+            targets: target_set,
+            train,
+            max_steps,
+            results: Vec::new(),
+            record: false,
+            scratch: vec![Action::Done; num_envs],
+        })
+    }
+
+    /// Number of environments `B`.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.envs.len()
+    }
+
+    /// Number of vocabulary nodes `N` (the semantic map has `N + 1` channels: the nodes, then
+    /// "other").
+    #[getter]
+    fn nodes(&self) -> usize {
+        self.world.nodes()
+    }
+
+    /// The node names (MJOLNIR's iTHOR-v1 vocabulary), in channel order.
+    #[getter]
+    fn node_names(&self) -> Vec<String> {
+        self.world.vocab.names().to_vec()
+    }
+
+    /// Side of the rendered frames (0: none).
+    #[getter]
+    fn frames(&self) -> u32 {
+        self.world.frames()
+    }
+
+    /// The loaded scenes' names, in index order.
+    #[getter]
+    fn scenes(&self) -> Vec<String> {
+        self.world
+            .set
+            .tasks()
+            .iter()
+            .map(|t| t.id.to_string())
+            .collect()
+    }
+
+    /// Number of episodes of a fixed list (`None` for the sampler).
+    #[getter]
+    fn episode_count(&self) -> Option<usize> {
+        match &self.source {
+            Source::List { episodes, .. } => Some(episodes.len()),
+            Source::Sampler { .. } => None,
+        }
+    }
+
+    /// The data folder in use.
+    #[getter]
+    fn data_dir(&self) -> PathBuf {
+        self.world.data().root().to_owned()
+    }
+
+    /// Starts over: with `seed`, the sampler is reseeded (a list restarts at its first
+    /// episode); every slot starts its next episode. Fills `obs` and `out`.
+    #[pyo3(signature = (obs, out, seed=None, collect=false))]
+    fn reset(
+        &mut self,
+        py: Python<'_>,
+        mut obs: ObsArrays<'_>,
+        mut out: OutArrays<'_>,
+        seed: Option<u64>,
+        collect: bool,
+    ) -> PyResult<()> {
+        let z = self.sizes();
+        let mut o = obs.views(z)?;
+        let mut w = out.views(z.b)?;
+        py.detach(|| self.reset_inner(seed, collect, &mut o, &mut w))
+            .map_err(PyRuntimeError::new_err)
+    }
+
+    /// Applies `actions[i]` (an index of `objnav.ACTIONS`) in every active slot; fills `obs`
+    /// with the next observations (a new episode's first where one ended), `final_obs` with
+    /// the last observation of each episode that ended (other rows untouched), and `out`.
+    fn step(
+        &mut self,
+        py: Python<'_>,
+        actions: PyReadonlyArray1<'_, i64>,
+        mut obs: ObsArrays<'_>,
+        mut final_obs: ObsArrays<'_>,
+        mut out: OutArrays<'_>,
+    ) -> PyResult<()> {
+        let z = self.sizes();
+        let actions = actions
+            .as_slice()
+            .map_err(|_| PyValueError::new_err("the actions are not a contiguous array"))?;
+        if actions.len() != z.b {
+            return Err(PyValueError::new_err(format!(
+                "{} actions for {} environments",
+                actions.len(),
+                z.b
+            )));
+        }
+        for (i, a) in actions.iter().enumerate() {
+            let ok = usize::try_from(*a).ok().and_then(Action::from_index);
+            let Some(a) = ok else {
+                return Err(PyValueError::new_err(format!(
+                    "action {a} of environment {i} is not in 0..{NUM_ACTIONS}"
+                )));
+            };
+            self.scratch[i] = a;
+        }
+        let mut o = obs.views(z)?;
+        let mut f = final_obs.views(z)?;
+        let mut w = out.views(z.b)?;
+        py.detach(|| self.step_inner(&mut o, &mut f, &mut w))
+            .map_err(PyRuntimeError::new_err)
+    }
+
+    /// The oracle's action of every slot (a shortest path to a state seeing the target, then
+    /// Done; Done in idle slots) into `actions`.
+    fn oracle_actions(&self, mut actions: PyReadwriteArray1<'_, i64>) -> PyResult<()> {
+        let a = slice(&mut actions, "actions", self.envs.len())?;
+        for (i, a) in a.iter_mut().enumerate() {
+            *a = if self.playing[i].is_some() {
+                OraclePolicy::action_for(&self.world.set, &self.envs[i]).index() as i64
+            } else {
+                Action::Done.index() as i64
+            };
+        }
+        Ok(())
+    }
+
+    /// Whether any slot plays an episode (false once a once-through list is exhausted).
+    fn any_active(&self) -> bool {
+        self.playing.iter().any(Option::is_some)
+    }
+
+    /// What slot `i` plays: scene, target, state, steps taken, step limit, optimal length.
+    fn describe(&self, py: Python<'_>, i: usize) -> PyResult<Py<PyAny>> {
+        let env = self
+            .envs
+            .get(i)
+            .ok_or_else(|| PyValueError::new_err(format!("no environment {i}")))?;
+        let task = &self.world.set.tasks()[env.scene()];
+        let s = task.graph.state(env.state());
+        let d = pyo3::types::PyDict::new(py);
+        d.set_item("active", self.playing[i].is_some())?;
+        d.set_item("episode_id", self.playing[i])?;
+        d.set_item("scene", task.id.to_string())?;
+        d.set_item("room", task.room().name())?;
+        d.set_item("target", env.target().name())?;
+        d.set_item("x", s.x)?;
+        d.set_item("z", s.z)?;
+        d.set_item("rotation", s.rotation.degrees())?;
+        d.set_item("horizon", s.horizon)?;
+        d.set_item("steps", env.steps())?;
+        d.set_item("max_steps", env.max_steps())?;
+        d.set_item("optimal_length", env.optimal())?;
+        Ok(d.into_any().unbind())
+    }
+
+    /// Steps every slot `steps` times with nav-env's random policy (seeded by `seed`) from Rust
+    /// alone, into buffers of its own, and returns the seconds it took: the Rust side of the
+    /// throughput table in docs/PERFORMANCE.md (`scripts/py_throughput.py`), measured in the
+    /// same process as the Python figures.
+    fn time_native(&mut self, py: Python<'_>, steps: u64, seed: u64) -> PyResult<f64> {
+        let z = self.sizes();
+        let b = z.b;
+        let mut bufs = NativeBufs::new(z);
+        let mut fin = NativeBufs::new(z);
+        let mut out = NativeOut::new(b);
+        py.detach(|| {
+            let mut policy = RandomPolicy::new(seed);
+            let mut o = bufs.views();
+            let mut out = out.views();
+            self.reset_inner(None, false, &mut o, &mut out)?;
+            let t0 = std::time::Instant::now();
+            for _ in 0..steps {
+                policy.fill(&mut self.scratch);
+                let mut f = fin.views();
+                self.step_inner(&mut o, &mut f, &mut out)?;
+            }
+            Ok::<f64, String>(t0.elapsed().as_secs_f64())
+        })
+        .map_err(PyRuntimeError::new_err)
+    }
+
+    /// The results collected since `reset(collect=True)`, one JSON object per episode of the
+    /// list, in order (`null` for an episode that has not ended).
+    fn results_json(&self) -> PyResult<String> {
+        serde_json::to_string(&self.results).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+    }
+
+    /// The evaluation protocol's summary (SR, SPL; `L ≥ 1` and `L ≥ 5`; per room type) of the
+    /// collected results, as JSON; `metric` is `actions` (the reference's) or `metres`.
+    #[pyo3(signature = (metric="actions"))]
+    fn summary_json(&self, metric: &str) -> PyResult<String> {
+        let metric: PathMetric = json("metric", &format!("\"{metric}\""))?;
+        let done: Vec<EpisodeResult> = self.results.iter().flatten().cloned().collect();
+        if done.len() != self.results.len() {
+            return Err(PyRuntimeError::new_err(format!(
+                "{} of {} episodes have not ended",
+                self.results.len() - done.len(),
+                self.results.len()
+            )));
+        }
+        serde_json::to_string(&Summary::of(&done, metric))
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))
+    }
+}
+
+impl VecCore {
+    fn sizes(&self) -> Sizes {
+        let n = self.world.nodes();
+        let f = self.world.frames() as usize;
+        Sizes {
+            b: self.envs.len(),
+            semantic: (n + 1) * CELLS,
+            context: n * CONTEXT_COLS,
+            frame: f * f,
+        }
+    }
+
+    fn reset_inner(
+        &mut self,
+        seed: Option<u64>,
+        collect: bool,
+        obs: &mut Obs<'_>,
+        out: &mut Out<'_>,
+    ) -> Result<()> {
+        if let Some(seed) = seed {
+            match &mut self.source {
+                Source::Sampler { .. } => {
+                    self.source = Source::new_sampler(
+                        self.world.set.tasks(),
+                        self.targets,
+                        seed,
+                        self.max_steps,
+                        self.train,
+                    )?;
+                }
+                Source::List { next, .. } => *next = 0,
+            }
+        }
+        self.record = collect;
+        self.results = match (&self.source, collect) {
+            (Source::List { episodes, .. }, true) => vec![None; episodes.len()],
+            _ => Vec::new(),
+        };
+        for e in &mut self.envs {
+            e.record_trajectory(false);
+        }
+        for i in 0..self.envs.len() {
+            self.start(i)?;
+            self.write_obs(i, obs)?;
+            self.write_current(i, out);
+            out.reward[i] = 0.0;
+            out.terminated[i] = false;
+            out.truncated[i] = false;
+            out.terms[i * 5..(i + 1) * 5].fill(0.0);
+        }
+        Ok(())
+    }
+
+    fn step_inner(
+        &mut self,
+        obs: &mut Obs<'_>,
+        final_obs: &mut Obs<'_>,
+        out: &mut Out<'_>,
+    ) -> Result<()> {
+        for i in 0..self.envs.len() {
+            self.starts[i] = false;
+            let Some(id) = self.playing[i] else {
+                out.reward[i] = 0.0;
+                out.terminated[i] = false;
+                out.truncated[i] = false;
+                out.terms[i * 5..(i + 1) * 5].fill(0.0);
+                self.write_current(i, out);
+                continue;
+            };
+            let action = self.scratch[i];
+            let o = self.envs[i].step(&self.world.set, &self.world.reward, action);
+            out.reward[i] = o.terms.total();
+            out.terms[i * 5..(i + 1) * 5].copy_from_slice(&term_row(&o.terms));
+            out.terminated[i] = o.done && action == Action::Done;
+            out.truncated[i] = o.done && action != Action::Done;
+            if o.done {
+                self.write_obs(i, final_obs)?;
+                let r = self.envs[i].result(&self.world.set);
+                out.final_episode_id[i] = id as i64;
+                out.final_success[i] = r.success;
+                out.final_length[i] = i64::from(r.length);
+                out.final_optimal_length[i] = r.optimal.map_or(-1, i64::from);
+                out.final_spl[i] = r.spl(PathMetric::Actions) as f32;
+                out.final_return[i] = r.reward;
+                out.final_optimal_metres[i] = r.optimal_m.unwrap_or(f32::NAN);
+                out.final_travelled_metres[i] = r.travelled_m;
+                if self.record
+                    && let Some(slot) = self.results.get_mut(id as usize)
+                {
+                    *slot = Some(r);
+                }
+                self.start(i)?;
+            }
+            self.write_obs(i, obs)?;
+            self.write_current(i, out);
+        }
+        Ok(())
+    }
+
+    /// Slot `i` takes the source's next episode (or idles).
+    fn start(&mut self, i: usize) -> Result<()> {
+        self.starts[i] = true;
+        self.playing[i] = None;
+        let next = self
+            .source
+            .next_episode(&self.world.set)
+            .map_err(|e| e.to_string())?;
+        if let Some(e) = next {
+            let task = &self.world.set.tasks()[e.scene];
+            if task.graph.id(&e.start).is_none() {
+                return Err(format!(
+                    "episode {}: start ({}, {}, {}°, {}°) is not a state of {}",
+                    e.id,
+                    e.start.x,
+                    e.start.z,
+                    e.start.rotation.degrees(),
+                    e.start.horizon,
+                    task.id
+                ));
+            }
+            self.glove[i] = self.world.glove(e.target)?;
+            self.envs[i].reset(
+                &self.world.set,
+                &self.world.reward,
+                e.scene,
+                e.start,
+                e.target,
+                e.max_steps,
+            );
+            self.playing[i] = Some(e.id);
+        }
+        Ok(())
+    }
+
+    fn write_current(&self, i: usize, out: &mut Out<'_>) {
+        let env = &self.envs[i];
+        out.active[i] = self.playing[i].is_some();
+        out.starts[i] = self.starts[i];
+        out.episode_id[i] = self.playing[i].map_or(-1, |id| id as i64);
+        out.optimal_length[i] = env.optimal().map_or(-1, i64::from);
+        out.steps[i] = i64::from(env.steps());
+    }
+
+    /// Writes slot `i`'s current observation into row `i` of `obs`.
+    fn write_obs(&self, i: usize, obs: &mut Obs<'_>) -> Result<()> {
+        let z = self.sizes();
+        let env = &self.envs[i];
+        let v = env.observation(&self.world.set);
+        obs.semantic[i * z.semantic..(i + 1) * z.semantic].copy_from_slice(v.semantic);
+        obs.depth[i * CELLS..(i + 1) * CELLS].copy_from_slice(v.cell_depth);
+        obs.context[i * z.context..(i + 1) * z.context].copy_from_slice(v.context);
+        obs.target[i * GLOVE_DIM..(i + 1) * GLOVE_DIM].copy_from_slice(&self.glove[i]);
+        obs.target_id[i] = env.target().index() as i64;
+        if let (Some(d), Some(inst)) = (
+            obs.depth_frame.as_deref_mut(),
+            obs.instance_frame.as_deref_mut(),
+        ) {
+            let r = i * z.frame..(i + 1) * z.frame;
+            self.world
+                .render(env.scene(), env.state(), &mut d[r.clone()], &mut inst[r])?;
+        }
+        Ok(())
+    }
+}
+
+/// Observation buffers owned by Rust (for [`VecCore::time_native`]).
+struct NativeBufs {
+    semantic: Vec<u8>,
+    depth: Vec<f32>,
+    context: Vec<f32>,
+    target: Vec<f32>,
+    target_id: Vec<i64>,
+    depth_frame: Vec<f32>,
+    instance_frame: Vec<u16>,
+}
+
+impl NativeBufs {
+    fn new(z: Sizes) -> Self {
+        NativeBufs {
+            semantic: vec![0; z.b * z.semantic],
+            depth: vec![0.0; z.b * CELLS],
+            context: vec![0.0; z.b * z.context],
+            target: vec![0.0; z.b * GLOVE_DIM],
+            target_id: vec![0; z.b],
+            depth_frame: vec![0.0; z.b * z.frame],
+            instance_frame: vec![0; z.b * z.frame],
+        }
+    }
+
+    fn views(&mut self) -> Obs<'_> {
+        let frames = !self.depth_frame.is_empty();
+        Obs {
+            semantic: &mut self.semantic,
+            depth: &mut self.depth,
+            context: &mut self.context,
+            target: &mut self.target,
+            target_id: &mut self.target_id,
+            depth_frame: frames.then_some(self.depth_frame.as_mut_slice()),
+            instance_frame: frames.then_some(self.instance_frame.as_mut_slice()),
+        }
+    }
+}
+
+/// Per-step arrays owned by Rust (for [`VecCore::time_native`]).
+#[derive(Default)]
+struct NativeOut {
+    floats: [Vec<f32>; 5],
+    flags: [Vec<bool>; 5],
+    ints: [Vec<i64>; 6],
+    terms: Vec<f32>,
+}
+
+impl NativeOut {
+    fn new(b: usize) -> Self {
+        NativeOut {
+            floats: std::array::from_fn(|_| vec![0.0; b]),
+            flags: std::array::from_fn(|_| vec![false; b]),
+            ints: std::array::from_fn(|_| vec![0; b]),
+            terms: vec![0.0; b * TERM_NAMES.len()],
+        }
+    }
+
+    fn views(&mut self) -> Out<'_> {
+        let [
+            reward,
+            final_spl,
+            final_return,
+            final_optimal_metres,
+            final_travelled_metres,
+        ] = &mut self.floats;
+        let [terminated, truncated, active, starts, final_success] = &mut self.flags;
+        let [
+            episode_id,
+            optimal_length,
+            steps,
+            final_episode_id,
+            final_length,
+            final_optimal_length,
+        ] = &mut self.ints;
+        Out {
+            reward,
+            terminated,
+            truncated,
+            active,
+            starts,
+            episode_id,
+            optimal_length,
+            steps,
+            terms: &mut self.terms,
+            final_episode_id,
+            final_success,
+            final_length,
+            final_optimal_length,
+            final_spl,
+            final_return,
+            final_optimal_metres,
+            final_travelled_metres,
+        }
+    }
+}
+
+/// nav-env's seeded random policy: the same action stream as `objnav eval --policy random`
+/// (one action per slot and step, idle slots included).
+#[pyclass(module = "objnav._objnav")]
+pub(crate) struct RandomCore {
+    policy: RandomPolicy,
+    buf: Vec<Action>,
+}
+
+#[pymethods]
+impl RandomCore {
+    #[new]
+    fn new(seed: u64) -> Self {
+        RandomCore {
+            policy: RandomPolicy::new(seed),
+            buf: Vec::new(),
+        }
+    }
+
+    /// Draws one action per entry of `actions`, in order.
+    fn fill(&mut self, mut actions: PyReadwriteArray1<'_, i64>) -> PyResult<()> {
+        let a = actions
+            .as_slice_mut()
+            .map_err(|_| PyValueError::new_err("the actions are not a contiguous array"))?;
+        self.buf.resize(a.len(), Action::Done);
+        self.policy.fill(&mut self.buf);
+        for (o, x) in a.iter_mut().zip(&self.buf) {
+            *o = x.index() as i64;
+        }
+        Ok(())
+    }
+}
+
+/// Plays `episodes` (or a generated set) with nav-env's own evaluation loop and a baseline
+/// (`random` with `seed`, or `oracle`), as `objnav eval --policy` does; the summary as JSON.
+/// The Python tests compare Python-driven evaluations with it.
+#[pyfunction]
+#[pyo3(signature = (policy, *, num_envs=8, seed=1, split="paper", part="test", scenes=None,
+    episodes=None, generate=None, resolution=300, data_dir=None, prepared_dir=None))]
+#[expect(clippy::too_many_arguments, reason = "Python keyword arguments")]
+pub(crate) fn native_baseline(
+    py: Python<'_>,
+    policy: &str,
+    num_envs: usize,
+    seed: u64,
+    split: &str,
+    part: &str,
+    scenes: Option<Vec<String>>,
+    episodes: Option<PathBuf>,
+    generate: Option<(usize, u64)>,
+    resolution: u32,
+    data_dir: Option<PathBuf>,
+    prepared_dir: Option<PathBuf>,
+) -> PyResult<String> {
+    let core = VecCore::new(
+        py,
+        num_envs,
+        split,
+        part,
+        scenes,
+        episodes,
+        generate,
+        false,
+        resolution,
+        "{\"kind\":\"binary\"}",
+        None,
+        "paper",
+        None,
+        0,
+        0,
+        data_dir,
+        prepared_dir,
+        false,
+    )?;
+    let Source::List { episodes, .. } = &core.source else {
+        return Err(PyValueError::new_err(
+            "a baseline evaluation needs `episodes` or `generate`",
+        ));
+    };
+    let opts = nav_env::PlayOptions {
+        envs: num_envs,
+        limits: StepLimits::default(),
+    };
+    let w = &core.world;
+    let results = py
+        .detach(|| match policy {
+            "random" => nav_env::play(
+                &mut RandomPolicy::new(seed),
+                &w.set,
+                &w.reward,
+                episodes,
+                &opts,
+                &scene_core::Silent,
+            )
+            .map_err(|e| e.to_string()),
+            "oracle" => nav_env::play(
+                &mut OraclePolicy,
+                &w.set,
+                &w.reward,
+                episodes,
+                &opts,
+                &scene_core::Silent,
+            )
+            .map_err(|e| e.to_string()),
+            other => Err(format!("unknown baseline `{other}` (random or oracle)")),
+        })
+        .map_err(PyValueError::new_err)?;
+    serde_json::to_string(&Summary::of(&results, PathMetric::Actions))
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))
+}
