@@ -147,3 +147,27 @@ def test_bad_input_is_a_clear_error(world):
         make(world, num_envs=0)
     with pytest.raises(ValueError, match="reward"):
         make(world, reward={"kind": "depth", "no_such_field": 1})
+
+
+def test_gymnasiums_own_wrappers_agree_with_the_final_info(world):
+    # RecordEpisodeStatistics reads the autoreset mode and sums rewards itself.
+    from gymnasium.wrappers.vector import RecordEpisodeStatistics
+
+    envs = RecordEpisodeStatistics(make(world, reward="depth"))
+    envs.reset(seed=1)
+    checked = 0
+    for _ in range(120):
+        _, _, _, _, info = envs.step(envs.action_space.sample())
+        if "episode" in info:
+            ended = info["_episode"]
+            np.testing.assert_array_equal(ended, info["_final_info"])
+            np.testing.assert_allclose(
+                info["episode"]["r"][ended], info["final_info"]["return"][ended], rtol=1e-4,
+                atol=1e-4,
+            )
+            np.testing.assert_array_equal(
+                info["episode"]["l"][ended], info["final_info"]["length"][ended]
+            )
+            checked += ended.sum()
+    assert checked > 10
+    envs.close()
