@@ -171,3 +171,22 @@ def test_gymnasiums_own_wrappers_agree_with_the_final_info(world):
             checked += ended.sum()
     assert checked > 10
     envs.close()
+
+
+def test_an_episode_file_is_played_in_order_and_round_again(world, episode_file):
+    import json
+
+    with open(episode_file) as f:
+        count = len(json.load(f)["episodes"])
+    envs = objnav.make_vec(episodes=episode_file, num_envs=3, resolution=world["resolution"],
+                           prepared_dir=world["prepared_dir"], verbose=False)
+    assert sorted(envs.scenes) == sorted(world["scenes"]), "the scenes come from the file"
+    _, info = envs.reset(seed=0)
+    assert list(info["episode_id"]) == [0, 1, 2]
+    seen = set(info["episode_id"])
+    for _ in range(400):
+        _, _, _, _, info = envs.step(np.full(3, DONE))
+        seen.update(info["episode_id"])
+    # Done at once ends every episode in one step: the list is played round and round.
+    assert max(seen) > count
+    assert envs.describe(0)["max_steps"] in (100, 200), "episode files use the evaluation limits"
