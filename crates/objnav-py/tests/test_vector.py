@@ -42,8 +42,14 @@ def test_spaces_and_shapes(world):
         assert (terminated == (terminated & (actions == DONE))).all()
         total = sum(info["terms"][t] for t in objnav.TERMS)
         np.testing.assert_allclose(total, reward, rtol=1e-5, atol=1e-6)
-    # The semantic map's fractions sum to at most one cell (255) per cell.
-    assert (obs["semantic"].astype(int).sum(axis=1) <= 255 + 102).all()
+    # A cell's fractions (units of 1/255, rounded) sum to one cell.
+    sums = obs["semantic"].astype(int).sum(axis=1)
+    assert (np.abs(sums - 255) <= 51).all(), sums.min()
+    # Context column 0 marks the types in frame; their other columns are fractions.
+    ctx = obs["context"]
+    assert set(np.unique(ctx[:, :, 0])) <= {0.0, 1.0}
+    assert ((ctx >= 0) & (ctx <= 1)).all()
+    assert (ctx[ctx[:, :, 0] == 0] == 0).all(), "types not in frame are all zeros"
     envs.close()
 
 

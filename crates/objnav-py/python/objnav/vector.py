@@ -40,8 +40,9 @@ class VectorEnv(_GymVectorEnv):
     - ``semantic``: uint8 ``[B, N+1, 7, 7]``, the fraction (x 255) of each 7 x 7 cell covered
       by each of the N = 101 MJOLNIR object types, then "other";
     - ``depth``: float32 ``[B, 7, 7]``, mean depth per cell in metres;
-    - ``context``: float32 ``[B, N, 4]``, per object type: visible, then its box's centre x, y
-      and area (MJOLNIR's object context);
+    - ``context``: float32 ``[B, N, 4]``, MJOLNIR's object context per object type: 1 if an
+      instance is in frame, the mean x and y of its boxes' edges and the area of their union,
+      as fractions of the frame;
     - ``target``: float32 ``[B, 300]``, the target's GloVe vector; ``target_id`` int64 ``[B]``;
     - with ``frames=R``: ``depth_frame`` float32 ``[B, R, R]`` (metres) and ``instance_frame``
       uint16 ``[B, R, R]`` (object index; 65,532 and up are floor, wall, ceiling, miss).
