@@ -72,3 +72,10 @@ def test_policy_errors_propagate(world):
 
     with pytest.raises(KeyError, match="no such head"):
         objnav.evaluate(broken, per_room=2, **world)
+
+
+def test_verbose_evaluation_reports_progress(world, capsys):
+    s = objnav.evaluate(objnav.RandomPolicy(3), per_room=5, verbose=True, **world)
+    err = capsys.readouterr().err
+    assert "evaluated 10 of 10 episodes" in err
+    assert s["all"]["episodes"] == 10

@@ -5,6 +5,7 @@ those with an optimal length ``L >= 5``, and per room type."""
 from __future__ import annotations
 
 import json
+import sys
 from typing import Any, Callable
 
 import numpy as np
@@ -69,7 +70,8 @@ def evaluate(
     ``objnav eval`` generates them: ``per_room`` per room type over ``part``'s scenes of
     ``split``, seeded by ``episode_seed``. ``metric`` is SPL's path length: ``actions`` (the
     reference's) or ``metres``. Environments run in lockstep, ``num_envs`` at a time; each
-    takes the next episode when its own ends.
+    takes the next episode when its own ends. ``verbose`` reports loading and every tenth of
+    the episodes on stderr.
     """
     from .vector import _reward_json
 
@@ -92,10 +94,16 @@ def evaluate(
         policy = OraclePolicy(envs)
     obs, info = envs.reset(options={"collect": True})
     starts = info["starts"]
+    total, done, shown = core.episode_count or 0, 0, 0
     while core.any_active():
         actions = np.asarray(policy(obs, starts))
         obs, _, _, _, info = envs.step(actions)
         starts = info["starts"]
+        if verbose and "_final_info" in info:
+            done += int(info["_final_info"].sum())
+            if done * 10 // max(total, 1) > shown:
+                shown = done * 10 // max(total, 1)
+                print(f"objnav: evaluated {done} of {total} episodes", file=sys.stderr)
     summary = json.loads(core.summary_json(metric))
     summary["results"] = json.loads(core.results_json())
     return summary
