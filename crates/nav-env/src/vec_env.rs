@@ -52,6 +52,28 @@ pub struct EpisodeStart {
     pub max_steps: u32,
 }
 
+impl EpisodeStart {
+    /// Checks that the start is a state of its scene in `set` (what [`NavEnv::reset`] needs).
+    ///
+    /// # Errors
+    /// [`Error::Episodes`] naming the episode, the start and the scene.
+    pub fn check(&self, set: &SceneSet) -> Result<()> {
+        let task = &set.tasks()[self.scene];
+        if task.graph.id(&self.start).is_none() {
+            return Err(Error::Episodes(format!(
+                "episode {}: start ({}, {}, {}°, {}°) is not a state of {}",
+                self.id,
+                self.start.x,
+                self.start.z,
+                self.start.rotation.degrees(),
+                self.start.horizon,
+                task.id
+            )));
+        }
+        Ok(())
+    }
+}
+
 /// Where a [`VecEnv`] takes its episodes from when a slot resets.
 pub trait EpisodeSource {
     /// The next episode, or `None` when there are no more (the slot then idles).
@@ -212,17 +234,7 @@ impl<'s> VecEnv<'s> {
         self.starts[i] = true;
         self.playing[i] = None;
         if let Some(e) = source.next_episode(self.set)? {
-            if self.set.tasks()[e.scene].graph.id(&e.start).is_none() {
-                return Err(Error::Episodes(format!(
-                    "episode {}: start ({}, {}, {}°, {}°) is not a state of {}",
-                    e.id,
-                    e.start.x,
-                    e.start.z,
-                    e.start.rotation.degrees(),
-                    e.start.horizon,
-                    self.set.tasks()[e.scene].id
-                )));
-            }
+            e.check(self.set)?;
             self.envs[i].reset(
                 self.set,
                 self.reward,

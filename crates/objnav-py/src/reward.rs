@@ -14,6 +14,7 @@ use reward_shaping::{
 use scene_core::{Action, ObjectType, RoomType, Split, Target};
 
 use crate::vector::{TERM_NAMES, term_row};
+use crate::world::parse;
 
 /// One reward and its memory of the current episode.
 #[pyclass(module = "objnav._objnav")]
@@ -21,14 +22,6 @@ pub(crate) struct RewardCore {
     reward: AnyReward,
     memory: AnyMemory,
     sightings: Vec<Sighting>,
-}
-
-fn parse<T: std::str::FromStr>(what: &str, s: &str) -> PyResult<T>
-where
-    T::Err: std::fmt::Display,
-{
-    s.parse()
-        .map_err(|e| PyValueError::new_err(format!("{what} `{s}`: {e}")))
 }
 
 #[pymethods]

@@ -23,7 +23,7 @@ use pyo3::prelude::*;
 use reward_shaping::{PriorConfig, RewardConfig, RewardTerms, TargetSet};
 use scene_core::{Action, NUM_ACTIONS, SceneId, Split, SplitPart};
 
-use crate::world::{GLOVE_DIM, Result, World, WorldSpec};
+use crate::world::{GLOVE_DIM, Result, World, WorldSpec, parse};
 
 /// Names of the reward terms, in the column order of the `terms` arrays.
 pub(crate) const TERM_NAMES: [&str; 5] = [
@@ -317,14 +317,6 @@ pub(crate) struct VecCore {
     /// Each slot's result of its last finished episode, while it is collected.
     record: bool,
     scratch: Vec<Action>,
-}
-
-fn parse<T: std::str::FromStr>(what: &str, s: &str) -> PyResult<T>
-where
-    T::Err: std::fmt::Display,
-{
-    s.parse()
-        .map_err(|e| PyValueError::new_err(format!("{what} `{s}`: {e}")))
 }
 
 fn json<T: serde::de::DeserializeOwned>(what: &str, text: &str) -> PyResult<T> {
@@ -769,18 +761,7 @@ impl VecCore {
             .next_episode(&self.world.set)
             .map_err(|e| e.to_string())?;
         if let Some(e) = next {
-            let task = &self.world.set.tasks()[e.scene];
-            if task.graph.id(&e.start).is_none() {
-                return Err(format!(
-                    "episode {}: start ({}, {}, {}°, {}°) is not a state of {}",
-                    e.id,
-                    e.start.x,
-                    e.start.z,
-                    e.start.rotation.degrees(),
-                    e.start.horizon,
-                    task.id
-                ));
-            }
+            e.check(&self.world.set).map_err(|e| e.to_string())?;
             self.glove[i] = self.world.glove(e.target)?;
             self.envs[i].reset(
                 &self.world.set,

@@ -21,6 +21,15 @@ const GLOVE_FILE: &str = "mjolnir_glove_thorv1_300.json";
 /// An error for Python: the message says what and why (file, field, reason).
 pub(crate) type Result<T> = std::result::Result<T, String>;
 
+/// `s` parsed as a `what` (a scene, split, action, ...), or a `ValueError` naming both.
+pub(crate) fn parse<T: std::str::FromStr>(what: &str, s: &str) -> pyo3::PyResult<T>
+where
+    T::Err: std::fmt::Display,
+{
+    s.parse()
+        .map_err(|e| pyo3::exceptions::PyValueError::new_err(format!("{what} `{s}`: {e}")))
+}
+
 /// The data folder: `data_dir` when given, else the data shipped inside objnav (unpacked once
 /// into the cache folder, as the command line does).
 pub(crate) fn data_dir(data_dir: Option<&Path>) -> Result<DataDir> {
