@@ -14,15 +14,14 @@ use std::sync::Arc;
 use nav_env::episodes::{Episode, EpisodeSet, SceneTask, TrainSampler};
 use nav_env::metrics::{EpisodeResult, PathMetric, Summary};
 use nav_env::{EpisodeSource, EpisodeStart, NavEnv, OraclePolicy, RandomPolicy, StepLimits};
-use numpy::{
-    PyReadonlyArray1, PyReadwriteArray1, PyReadwriteArray2, PyReadwriteArray3, PyReadwriteArray4,
-};
+use numpy::{PyReadonlyArray1, PyReadwriteArray1};
 use perception::{CELLS, CONTEXT_COLS};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use reward_shaping::{PriorConfig, RewardConfig, RewardTerms, TargetSet};
 use scene_core::{Action, NUM_ACTIONS, SceneId, Split, SplitPart};
 
+use crate::arrays::{NativeBufs, NativeOut, Obs, ObsArrays, Out, OutArrays, Sizes, slice};
 use crate::world::{GLOVE_DIM, Result, World, WorldSpec, parse};
 
 /// Names of the reward terms, in the column order of the `terms` arrays.
@@ -45,7 +44,7 @@ pub(crate) fn term_row(t: &RewardTerms) -> [f32; 5] {
 }
 
 /// Where the episodes come from.
-enum Source {
+pub(crate) enum Source {
     /// The reference's training sampler over the loaded scenes: endless.
     Sampler {
         sampler: Box<TrainSampler>,
@@ -151,150 +150,6 @@ impl EpisodeSource for Source {
     }
 }
 
-/// The observation arrays, one row per environment (Python's `obs` dict; the same layout for
-/// the final observations of the episodes that ended).
-#[derive(FromPyObject)]
-#[pyo3(from_item_all)]
-pub(crate) struct ObsArrays<'py> {
-    semantic: PyReadwriteArray4<'py, u8>,
-    depth: PyReadwriteArray3<'py, f32>,
-    context: PyReadwriteArray3<'py, f32>,
-    target: PyReadwriteArray2<'py, f32>,
-    target_id: PyReadwriteArray1<'py, i64>,
-    depth_frame: Option<PyReadwriteArray3<'py, f32>>,
-    instance_frame: Option<PyReadwriteArray3<'py, u16>>,
-}
-
-/// The per-step arrays (rewards, flags, the current and the finished episodes' information).
-#[derive(FromPyObject)]
-#[pyo3(from_item_all)]
-pub(crate) struct OutArrays<'py> {
-    reward: PyReadwriteArray1<'py, f32>,
-    terminated: PyReadwriteArray1<'py, bool>,
-    truncated: PyReadwriteArray1<'py, bool>,
-    active: PyReadwriteArray1<'py, bool>,
-    starts: PyReadwriteArray1<'py, bool>,
-    episode_id: PyReadwriteArray1<'py, i64>,
-    optimal_length: PyReadwriteArray1<'py, i64>,
-    steps: PyReadwriteArray1<'py, i64>,
-    terms: PyReadwriteArray2<'py, f32>,
-    final_episode_id: PyReadwriteArray1<'py, i64>,
-    final_success: PyReadwriteArray1<'py, bool>,
-    final_length: PyReadwriteArray1<'py, i64>,
-    final_optimal_length: PyReadwriteArray1<'py, i64>,
-    final_spl: PyReadwriteArray1<'py, f32>,
-    final_return: PyReadwriteArray1<'py, f32>,
-    final_optimal_metres: PyReadwriteArray1<'py, f32>,
-    final_travelled_metres: PyReadwriteArray1<'py, f32>,
-}
-
-/// Mutable slices of [`ObsArrays`], checked against the sizes.
-struct Obs<'a> {
-    semantic: &'a mut [u8],
-    depth: &'a mut [f32],
-    context: &'a mut [f32],
-    target: &'a mut [f32],
-    target_id: &'a mut [i64],
-    depth_frame: Option<&'a mut [f32]>,
-    instance_frame: Option<&'a mut [u16]>,
-}
-
-struct Out<'a> {
-    reward: &'a mut [f32],
-    terminated: &'a mut [bool],
-    truncated: &'a mut [bool],
-    active: &'a mut [bool],
-    starts: &'a mut [bool],
-    episode_id: &'a mut [i64],
-    optimal_length: &'a mut [i64],
-    steps: &'a mut [i64],
-    terms: &'a mut [f32],
-    final_episode_id: &'a mut [i64],
-    final_success: &'a mut [bool],
-    final_length: &'a mut [i64],
-    final_optimal_length: &'a mut [i64],
-    final_spl: &'a mut [f32],
-    final_return: &'a mut [f32],
-    final_optimal_metres: &'a mut [f32],
-    final_travelled_metres: &'a mut [f32],
-}
-
-fn slice<'a, T: numpy::Element, D: numpy::ndarray::Dimension>(
-    a: &'a mut numpy::PyReadwriteArray<'_, T, D>,
-    name: &str,
-    len: usize,
-) -> PyResult<&'a mut [T]> {
-    let s = a
-        .as_slice_mut()
-        .map_err(|_| PyValueError::new_err(format!("array `{name}` is not C-contiguous")))?;
-    if s.len() != len {
-        return Err(PyValueError::new_err(format!(
-            "array `{name}` has {} values, expected {len}",
-            s.len()
-        )));
-    }
-    Ok(s)
-}
-
-/// The sizes of one row of each observation array.
-#[derive(Clone, Copy)]
-struct Sizes {
-    b: usize,
-    semantic: usize,
-    context: usize,
-    frame: usize,
-}
-
-impl ObsArrays<'_> {
-    fn views(&mut self, z: Sizes) -> PyResult<Obs<'_>> {
-        let depth_frame = match self.depth_frame.as_mut() {
-            Some(a) if z.frame > 0 => Some(slice(a, "depth_frame", z.b * z.frame)?),
-            _ => None,
-        };
-        let instance_frame = match self.instance_frame.as_mut() {
-            Some(a) if z.frame > 0 => Some(slice(a, "instance_frame", z.b * z.frame)?),
-            _ => None,
-        };
-        Ok(Obs {
-            semantic: slice(&mut self.semantic, "semantic", z.b * z.semantic)?,
-            depth: slice(&mut self.depth, "depth", z.b * CELLS)?,
-            context: slice(&mut self.context, "context", z.b * z.context)?,
-            target: slice(&mut self.target, "target", z.b * GLOVE_DIM)?,
-            target_id: slice(&mut self.target_id, "target_id", z.b)?,
-            depth_frame,
-            instance_frame,
-        })
-    }
-}
-
-impl OutArrays<'_> {
-    fn views(&mut self, b: usize) -> PyResult<Out<'_>> {
-        Ok(Out {
-            reward: slice(&mut self.reward, "reward", b)?,
-            terminated: slice(&mut self.terminated, "terminated", b)?,
-            truncated: slice(&mut self.truncated, "truncated", b)?,
-            active: slice(&mut self.active, "active", b)?,
-            starts: slice(&mut self.starts, "starts", b)?,
-            episode_id: slice(&mut self.episode_id, "episode_id", b)?,
-            optimal_length: slice(&mut self.optimal_length, "optimal_length", b)?,
-            steps: slice(&mut self.steps, "steps", b)?,
-            terms: slice(&mut self.terms, "terms", b * TERM_NAMES.len())?,
-            final_episode_id: slice(&mut self.final_episode_id, "final_episode_id", b)?,
-            final_success: slice(&mut self.final_success, "final_success", b)?,
-            final_length: slice(&mut self.final_length, "final_length", b)?,
-            final_optimal_length: slice(&mut self.final_optimal_length, "final_optimal_length", b)?,
-            final_spl: slice(&mut self.final_spl, "final_spl", b)?,
-            final_return: slice(&mut self.final_return, "final_return", b)?,
-            final_optimal_metres: slice(&mut self.final_optimal_metres, "final_optimal_metres", b)?,
-            final_travelled_metres: slice(
-                &mut self.final_travelled_metres,
-                "final_travelled_metres",
-                b,
-            )?,
-        })
-    }
-}
-
 fn value_error(e: String) -> PyErr {
     PyValueError::new_err(e)
 }
@@ -302,21 +157,21 @@ fn value_error(e: String) -> PyErr {
 /// `B` environments with auto-reset over one world (see the module docs).
 #[pyclass(module = "objnav._objnav")]
 pub(crate) struct VecCore {
-    world: World,
-    envs: Vec<NavEnv>,
-    playing: Vec<Option<u64>>,
-    starts: Vec<bool>,
-    glove: Vec<Arc<[f32]>>,
-    source: Source,
+    pub(crate) world: World,
+    pub(crate) envs: Vec<NavEnv>,
+    pub(crate) playing: Vec<Option<u64>>,
+    pub(crate) starts: Vec<bool>,
+    pub(crate) glove: Vec<Arc<[f32]>>,
+    pub(crate) source: Source,
     /// Kept to rebuild the source on `reset(seed)`.
-    targets: TargetSet,
-    train: bool,
-    max_steps: Option<u32>,
+    pub(crate) targets: TargetSet,
+    pub(crate) train: bool,
+    pub(crate) max_steps: Option<u32>,
     /// Results of a once-through list, by episode.
-    results: Vec<Option<EpisodeResult>>,
+    pub(crate) results: Vec<Option<EpisodeResult>>,
     /// Each slot's result of its last finished episode, while it is collected.
-    record: bool,
-    scratch: Vec<Action>,
+    pub(crate) record: bool,
+    pub(crate) scratch: Vec<Action>,
 }
 
 fn json<T: serde::de::DeserializeOwned>(what: &str, text: &str) -> PyResult<T> {
@@ -333,7 +188,7 @@ impl VecCore {
         max_steps=None, seed=0, frames=0, data_dir=None, prepared_dir=None, verbose=true,
     ))]
     #[expect(clippy::too_many_arguments, reason = "Python keyword arguments")]
-    fn new(
+    pub(crate) fn new(
         py: Python<'_>,
         num_envs: usize,
         split: &str,
@@ -805,210 +660,4 @@ impl VecCore {
         }
         Ok(())
     }
-}
-
-/// Observation buffers owned by Rust (for [`VecCore::time_native`]).
-struct NativeBufs {
-    semantic: Vec<u8>,
-    depth: Vec<f32>,
-    context: Vec<f32>,
-    target: Vec<f32>,
-    target_id: Vec<i64>,
-    depth_frame: Vec<f32>,
-    instance_frame: Vec<u16>,
-}
-
-impl NativeBufs {
-    fn new(z: Sizes) -> Self {
-        NativeBufs {
-            semantic: vec![0; z.b * z.semantic],
-            depth: vec![0.0; z.b * CELLS],
-            context: vec![0.0; z.b * z.context],
-            target: vec![0.0; z.b * GLOVE_DIM],
-            target_id: vec![0; z.b],
-            depth_frame: vec![0.0; z.b * z.frame],
-            instance_frame: vec![0; z.b * z.frame],
-        }
-    }
-
-    fn views(&mut self) -> Obs<'_> {
-        let frames = !self.depth_frame.is_empty();
-        Obs {
-            semantic: &mut self.semantic,
-            depth: &mut self.depth,
-            context: &mut self.context,
-            target: &mut self.target,
-            target_id: &mut self.target_id,
-            depth_frame: frames.then_some(self.depth_frame.as_mut_slice()),
-            instance_frame: frames.then_some(self.instance_frame.as_mut_slice()),
-        }
-    }
-}
-
-/// Per-step arrays owned by Rust (for [`VecCore::time_native`]).
-#[derive(Default)]
-struct NativeOut {
-    floats: [Vec<f32>; 5],
-    flags: [Vec<bool>; 5],
-    ints: [Vec<i64>; 6],
-    terms: Vec<f32>,
-}
-
-impl NativeOut {
-    fn new(b: usize) -> Self {
-        NativeOut {
-            floats: std::array::from_fn(|_| vec![0.0; b]),
-            flags: std::array::from_fn(|_| vec![false; b]),
-            ints: std::array::from_fn(|_| vec![0; b]),
-            terms: vec![0.0; b * TERM_NAMES.len()],
-        }
-    }
-
-    fn views(&mut self) -> Out<'_> {
-        let [
-            reward,
-            final_spl,
-            final_return,
-            final_optimal_metres,
-            final_travelled_metres,
-        ] = &mut self.floats;
-        let [terminated, truncated, active, starts, final_success] = &mut self.flags;
-        let [
-            episode_id,
-            optimal_length,
-            steps,
-            final_episode_id,
-            final_length,
-            final_optimal_length,
-        ] = &mut self.ints;
-        Out {
-            reward,
-            terminated,
-            truncated,
-            active,
-            starts,
-            episode_id,
-            optimal_length,
-            steps,
-            terms: &mut self.terms,
-            final_episode_id,
-            final_success,
-            final_length,
-            final_optimal_length,
-            final_spl,
-            final_return,
-            final_optimal_metres,
-            final_travelled_metres,
-        }
-    }
-}
-
-/// nav-env's seeded random policy: the same action stream as `objnav eval --policy random`
-/// (one action per slot and step, idle slots included).
-#[pyclass(module = "objnav._objnav")]
-pub(crate) struct RandomCore {
-    policy: RandomPolicy,
-    buf: Vec<Action>,
-}
-
-#[pymethods]
-impl RandomCore {
-    #[new]
-    fn new(seed: u64) -> Self {
-        RandomCore {
-            policy: RandomPolicy::new(seed),
-            buf: Vec::new(),
-        }
-    }
-
-    /// Draws one action per entry of `actions`, in order.
-    fn fill(&mut self, mut actions: PyReadwriteArray1<'_, i64>) -> PyResult<()> {
-        let a = actions
-            .as_slice_mut()
-            .map_err(|_| PyValueError::new_err("the actions are not a contiguous array"))?;
-        self.buf.resize(a.len(), Action::Done);
-        self.policy.fill(&mut self.buf);
-        for (o, x) in a.iter_mut().zip(&self.buf) {
-            *o = x.index() as i64;
-        }
-        Ok(())
-    }
-}
-
-/// Plays `episodes` (or a generated set) with nav-env's own evaluation loop and a baseline
-/// (`random` with `seed`, or `oracle`), as `objnav eval --policy` does; the summary as JSON.
-/// The Python tests compare Python-driven evaluations with it.
-#[pyfunction]
-#[pyo3(signature = (policy, *, num_envs=8, seed=1, split="paper", part="test", scenes=None,
-    episodes=None, generate=None, resolution=300, data_dir=None, prepared_dir=None))]
-#[expect(clippy::too_many_arguments, reason = "Python keyword arguments")]
-pub(crate) fn native_baseline(
-    py: Python<'_>,
-    policy: &str,
-    num_envs: usize,
-    seed: u64,
-    split: &str,
-    part: &str,
-    scenes: Option<Vec<String>>,
-    episodes: Option<PathBuf>,
-    generate: Option<(usize, u64)>,
-    resolution: u32,
-    data_dir: Option<PathBuf>,
-    prepared_dir: Option<PathBuf>,
-) -> PyResult<String> {
-    let core = VecCore::new(
-        py,
-        num_envs,
-        split,
-        part,
-        scenes,
-        episodes,
-        generate,
-        false,
-        resolution,
-        "{\"kind\":\"binary\"}",
-        None,
-        "paper",
-        None,
-        0,
-        0,
-        data_dir,
-        prepared_dir,
-        false,
-    )?;
-    let Source::List { episodes, .. } = &core.source else {
-        return Err(PyValueError::new_err(
-            "a baseline evaluation needs `episodes` or `generate`",
-        ));
-    };
-    let opts = nav_env::PlayOptions {
-        envs: num_envs,
-        limits: StepLimits::default(),
-    };
-    let w = &core.world;
-    let results = py
-        .detach(|| match policy {
-            "random" => nav_env::play(
-                &mut RandomPolicy::new(seed),
-                &w.set,
-                &w.reward,
-                episodes,
-                &opts,
-                &scene_core::Silent,
-            )
-            .map_err(|e| e.to_string()),
-            "oracle" => nav_env::play(
-                &mut OraclePolicy,
-                &w.set,
-                &w.reward,
-                episodes,
-                &opts,
-                &scene_core::Silent,
-            )
-            .map_err(|e| e.to_string()),
-            other => Err(format!("unknown baseline `{other}` (random or oracle)")),
-        })
-        .map_err(PyValueError::new_err)?;
-    serde_json::to_string(&Summary::of(&results, PathMetric::Actions))
-        .map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
