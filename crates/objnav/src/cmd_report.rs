@@ -135,19 +135,30 @@ fn compute_baseline(
 ) -> anyhow::Result<PathBuf> {
     let policy: Baseline = need.policy.parse().map_err(anyhow::Error::msg)?;
     let cfg = RunConfig::load_run(&need.run)?;
+    // Without the set's file (a run's record keeps its results, not the generated sets), the
+    // set is generated again from the run's configuration, as its evaluation generated it;
+    // the hash below proves it is the same set.
     let file = episode_file(need)?;
     let report = evaluate_baseline(
         &cfg,
         data,
-        Some(&file),
+        file.as_deref(),
         policy,
         &EvalOverrides::default(),
         progress,
     )?;
+    let source = file.as_ref().map_or_else(
+        || {
+            format!(
+                "no file of the set is at hand, and the set generated from {}",
+                need.run.join("config.toml").display()
+            )
+        },
+        |f| f.display().to_string(),
+    );
     anyhow::ensure!(
         report.set_hash == need.set_hash,
-        "{} holds episode set {}, not {}",
-        file.display(),
+        "{source} holds episode set {}, not {}",
         report.set_hash,
         need.set_hash
     );
@@ -164,34 +175,23 @@ fn compute_baseline(
 }
 
 /// The episode file a run's test result was made on: `RUN/eval/<set label>.json`, where the
-/// evaluation saves generated sets, else the file the result names.
-fn episode_file(need: &BaselineNeed) -> anyhow::Result<PathBuf> {
+/// evaluation saves generated sets, else the file the result names; `None` when neither is at
+/// hand (then the set is generated again from the run's configuration).
+fn episode_file(need: &BaselineNeed) -> anyhow::Result<Option<PathBuf>> {
     if !need.set_label.is_empty() {
         let saved = need
             .run
             .join("eval")
             .join(format!("{}.json", need.set_label));
         if saved.is_file() {
-            return Ok(saved);
+            return Ok(Some(saved));
         }
     }
     if let Some(result) = &need.result {
-        let r = study::runs::read_result(result)?;
-        let named = PathBuf::from(&r.episodes);
+        let named = PathBuf::from(study::runs::read_result(result)?.episodes);
         if named.is_file() {
-            return Ok(named);
+            return Ok(Some(named));
         }
-        anyhow::bail!(
-            "the episode set of {} is neither {}/eval/{}.json nor `{}`",
-            result.display(),
-            need.run.display(),
-            need.set_label,
-            r.episodes
-        );
     }
-    anyhow::bail!(
-        "no file of episode set {} in {}/eval",
-        need.set_hash,
-        need.run.display()
-    )
+    Ok(None)
 }

@@ -367,3 +367,92 @@ fn a_baseline_that_cannot_be_computed_is_named() {
         "{index}"
     );
 }
+
+/// A run's committed record keeps its test result but not the episode set the evaluation
+/// generated: `--baselines` generates the set again from the run's configuration, checks by
+/// its hash that it is the same set, and evaluates the random and oracle policies on it.
+#[test]
+fn baselines_of_a_record_without_its_episode_file_regenerate_the_set() {
+    let dir = tempfile::tempdir().unwrap();
+    let prepared = dir.path().join("prepared");
+    let run = dir.path().join("results/a3c-seed1");
+    write(
+        &run.join("config.toml"),
+        &format!(
+            "[model]\nkind = \"a3c\"\n[reward]\nkind = \"binary\"\n[train]\nseed = 1\n\
+             [scenes]\neval = [\"FloorPlan430\"]\nprepared_dir = {prepared:?}\n\
+             [perception]\nresolution = 32\n[eval]\nper_room = 20\n"
+        ),
+    );
+    // The trained run's test result stands in for one the evaluation wrote: the random
+    // policy's, on the set the run's configuration generates, claimed as a checkpoint's.
+    let cfg = trainer::config::RunConfig::load_run(&run).unwrap();
+    let data = scene_core::DataDir::new(
+        ithor_data::materialize(&ithor_data::default_cache_dir()).unwrap(),
+    )
+    .unwrap();
+    let random = trainer::eval::evaluate_baseline(
+        &cfg,
+        &data,
+        None,
+        trainer::eval::Baseline::Random,
+        &trainer::eval::EvalOverrides::default(),
+        &scene_core::progress::Silent,
+    )
+    .unwrap();
+    let mut result = serde_json::to_value(&random).unwrap();
+    let hash = result["set_hash"].as_str().unwrap().to_owned();
+    result["policy"] = serde_json::Value::Null;
+    result["trained_episodes"] = 100.into();
+    result["episodes"] = run
+        .join("eval/episodes-ithor-test-10.json")
+        .display()
+        .to_string()
+        .into();
+    write(
+        &run.join(format!("eval/ep000000100-set{hash}-sample-s1.json")),
+        &result.to_string(),
+    );
+    let out = dir.path().join("report");
+    let report = |runs: &Path| {
+        objnav(&[
+            "report",
+            runs.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--baselines",
+            "--quiet",
+        ])
+    };
+    let o = report(&dir.path().join("results"));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!stdout.contains("baseline for episode set"), "{stdout}");
+    let saved: Vec<String> = std::fs::read_dir(out.join("baselines"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(saved.len(), 2, "{saved:?}");
+    assert!(
+        saved
+            .iter()
+            .all(|f| f.ends_with(&format!("-set{hash}.json"))),
+        "{saved:?}"
+    );
+    let t1 = std::fs::read_to_string(out.join("table1.md")).unwrap();
+    assert!(t1.contains("| oracle | 100.0 |"), "{t1}");
+
+    // A configuration that generates another set is caught by the hash, and named.
+    let cfg = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    write(
+        &run.join("config.toml"),
+        &cfg.replace("per_room = 20", "per_room = 21"),
+    );
+    std::fs::remove_dir_all(&out).unwrap();
+    let o = report(&dir.path().join("results"));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("no file of the set is at hand") && stdout.contains(&hash),
+        "{stdout}"
+    );
+}
