@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::Context as _;
 use trainer::compute::Compute;
-use trainer::sweep::{PlannedRun, RunStatus, Shard, SlurmOptions, Sweep, slurm_script};
+use trainer::sweep::{Only, PlannedRun, RunStatus, Shard, SlurmOptions, Sweep, slurm_script};
 
 use crate::data::Data;
 use crate::progress::Reporter;
@@ -30,6 +30,10 @@ pub(crate) struct Args {
     /// array task.
     #[arg(long)]
     shard: Option<Shard>,
+    /// Only the runs with these values on one axis, e.g. `--only model.kind=gcn,mjolnir-o`;
+    /// repeat it for several axes (all must hold). Runs keep their folders and grid indices.
+    #[arg(long, value_name = "KEY=VALUES", conflicts_with = "slurm")]
+    only: Vec<Only>,
     /// Write an `sbatch --array` script to this file (one array task per shard) instead of
     /// training.
     #[arg(long, value_name = "FILE")]
@@ -58,7 +62,13 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
     let sweep = Sweep::load(&args.sweep)?;
     let runs = sweep.runs()?;
     let shard = args.shard.unwrap_or(Shard::ALL);
-    let mine: Vec<&PlannedRun> = runs.iter().filter(|r| shard.contains(r.index)).collect();
+    for only in &args.only {
+        only.check(&sweep)?;
+    }
+    let mine: Vec<&PlannedRun> = runs
+        .iter()
+        .filter(|r| shard.contains(r.index) && args.only.iter().all(|o| o.contains(r)))
+        .collect();
     let mut out = std::io::stdout().lock();
     if let Some(script) = &args.slurm {
         return write_slurm(&args, &sweep, &runs, script, &mut out);
@@ -73,10 +83,19 @@ pub(crate) fn run(args: Args, data: &Data) -> anyhow::Result<()> {
             .record
             .as_ref()
             .map_or(String::new(), |r| format!(", records in {}", r.display())),
-        if shard == Shard::ALL {
+        if shard == Shard::ALL && args.only.is_empty() {
             String::new()
         } else {
-            format!(", shard {shard}: {} of them", mine.len())
+            let parts: Vec<String> = (shard != Shard::ALL)
+                .then(|| format!("shard {shard}"))
+                .into_iter()
+                .chain(
+                    args.only
+                        .iter()
+                        .map(|o| format!("only {}={}", o.key, o.values.join(","))),
+                )
+                .collect();
+            format!(", {}: {} of them", parts.join(", "), mine.len())
         }
     )?;
     if args.dry_run {

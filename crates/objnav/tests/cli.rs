@@ -475,6 +475,23 @@ fn a_sweep_trains_its_grid_skips_what_is_done_and_writes_a_slurm_array() {
     let said = stdout(&o);
     assert_eq!(said.matches("done before, skipped").count(), 2, "{said}");
     assert!(said.contains("binary,train.seed=2") && said.contains("area,train.seed=2"));
+    // `--only` picks runs by axis values (with a shard, both hold); a typo is named.
+    let o = objnav(&[
+        "sweep",
+        sweep_s,
+        "--only",
+        "reward.kind=area",
+        "--shard",
+        "1/2",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let said = stdout(&o);
+    assert!(said.contains("only reward.kind=area: 1 of them"), "{said}");
+    assert_eq!(said.matches("done before, skipped").count(), 1, "{said}");
+    assert!(said.contains("area,train.seed=2"), "{said}");
+    let o = objnav(&["sweep", sweep_s, "--only", "reward.kind=aera", "--dry-run"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("binary, area"), "{}", stderr(&o));
 
     // Oversubscribing the cores is refused before anything runs.
     let o = objnav(&["sweep", sweep_s, "--jobs", "100000"]);

@@ -285,6 +285,80 @@ impl fmt::Display for Shard {
     }
 }
 
+/// A part of a sweep's grid chosen by axis values (`--only KEY=V1,V2`, repeatable): the runs
+/// whose value on `key` is one of `values`. Several of them must all hold.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Only {
+    /// An axis of the sweep (a dotted key).
+    pub key: String,
+    /// The values kept, as run names write them (`mjolnir-o`, `2`, `0.1`).
+    pub values: Vec<String>,
+}
+
+impl Only {
+    /// Whether `run` has one of the kept values on this axis.
+    pub fn contains(&self, run: &PlannedRun) -> bool {
+        run.axes
+            .iter()
+            .any(|o| o.key == self.key && self.values.contains(&o.value_text()))
+    }
+
+    /// Checks that `key` is an axis of `sweep` and that every value is one of its values, so a
+    /// typo selects nothing silently never.
+    ///
+    /// # Errors
+    /// [`Error::Config`] naming the key or value and what the sweep has instead.
+    pub fn check(&self, sweep: &Sweep) -> Result<()> {
+        let Some((_, values)) = sweep.axes.iter().find(|(k, _)| *k == self.key) else {
+            let keys: Vec<&str> = sweep.axes.iter().map(|(k, _)| k.as_str()).collect();
+            return Err(Error::Config(format!(
+                "--only {}: not an axis of this sweep (its axes: {})",
+                self.key,
+                if keys.is_empty() {
+                    "none".to_owned()
+                } else {
+                    keys.join(", ")
+                }
+            )));
+        };
+        let texts: Vec<String> = values
+            .iter()
+            .map(|v| Override::new(self.key.clone(), v.clone()).value_text())
+            .collect();
+        for v in &self.values {
+            if !texts.contains(v) {
+                return Err(Error::Config(format!(
+                    "--only {}={v}: not a value of the axis (its values: {})",
+                    self.key,
+                    texts.join(", ")
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl FromStr for Only {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Only> {
+        let bad = || {
+            Error::Config(format!(
+                "--only {s}: expected KEY=VALUE[,VALUE…], such as model.kind=gcn,mjolnir-o"
+            ))
+        };
+        let (key, list) = s.split_once('=').ok_or_else(bad)?;
+        let values: Vec<String> = list.split(',').map(|v| v.trim().to_owned()).collect();
+        if key.trim().is_empty() || values.iter().any(String::is_empty) {
+            return Err(bad());
+        }
+        Ok(Only {
+            key: key.trim().to_owned(),
+            values,
+        })
+    }
+}
+
 /// Where a planned run stands on disk.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum RunStatus {
@@ -521,6 +595,44 @@ mod tests {
             "2/5".parse::<Shard>().unwrap(),
             Shard { index: 2, count: 5 }
         );
+    }
+
+    #[test]
+    fn only_keeps_the_runs_of_the_chosen_axis_values() {
+        let s = sweep(GRID);
+        let runs = s.runs().unwrap();
+        let key = &s.axes[0].0;
+        let first = Override::new(key.clone(), s.axes[0].1[0].clone()).value_text();
+        let only: Only = format!("{key}={first}").parse().unwrap();
+        only.check(&s).unwrap();
+        let kept: Vec<&PlannedRun> = runs.iter().filter(|r| only.contains(r)).collect();
+        assert_eq!(kept.len(), runs.len() / s.axes[0].1.len());
+        assert!(
+            kept.iter()
+                .all(|r| r.name.starts_with(&format!("{key}={first},")))
+        );
+        // Two values of the first axis and one of the last: every pair, both must hold.
+        let second = Override::new(key.clone(), s.axes[0].1[1].clone()).value_text();
+        let (last, last_values) = s.axes.last().unwrap();
+        let last_first = Override::new(last.clone(), last_values[0].clone()).value_text();
+        let both: [Only; 2] = [
+            format!("{key}={first},{second}").parse().unwrap(),
+            format!("{last}={last_first}").parse().unwrap(),
+        ];
+        let n = runs
+            .iter()
+            .filter(|r| both.iter().all(|o| o.contains(r)))
+            .count();
+        assert_eq!(n, 2 * runs.len() / (s.axes[0].1.len() * last_values.len()));
+        // Typos are named, with what the sweep has.
+        let e = "a3c.lrr=1".parse::<Only>().unwrap().check(&s).unwrap_err();
+        assert!(e.to_string().contains("not an axis"), "{e}");
+        assert!(e.to_string().contains(key.as_str()), "{e}");
+        let e = format!("{key}=nope").parse::<Only>().unwrap().check(&s);
+        assert!(e.unwrap_err().to_string().contains(&first));
+        for bad in ["model.kind", "=gcn", "model.kind=", "model.kind=gcn,"] {
+            assert!(bad.parse::<Only>().is_err(), "{bad}");
+        }
     }
 
     #[test]
