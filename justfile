@@ -34,7 +34,7 @@ bench *args:
 
 # Compile every bench and run each once (no timing).
 bench-check:
-    cargo test -p benches --benches --release --locked
+    cargo test --workspace --release --locked --bench '*'
 
 # Everything CI checks, cheapest first.
 ready: fmt-check lint test doc bench-check
