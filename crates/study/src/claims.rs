@@ -386,12 +386,26 @@ pub fn test_claims(t: &Table) -> TableClaims {
         .map(|m| {
             let statement = "SR gain of the best distance reward over the best of r_bin, r_base: at L≥5 − at L≥1 > 0".to_owned();
             match (gain(&mut g, m, &SPARSE, Bucket::Long), gain(&mut g, m, &SPARSE, Bucket::All)) {
-                (Ok((c5, w5)), Ok((c1, w1))) => g.test(
-                    Some(m),
-                    format!("{statement} (L≥5: {w5}; L≥1: {w1})"),
-                    Some(c5.add(&c1, -1.0)),
-                    &[],
-                ),
+                (Ok((c5, w5)), Ok((c1, w1))) => {
+                    // "Most of all at L≥5" presupposes a gain there: where the distance
+                    // rewards lose at L≥5 (1b contradicted), a smaller loss than at L≥1 is no
+                    // larger gain, so the difference is shown but decides nothing.
+                    let loses = g
+                        .test(Some(m), String::new(), Some(c5.clone()), &[])
+                        .verdict
+                        == Verdict::Contradicted;
+                    let mut t = g.test(
+                        Some(m),
+                        format!("{statement} (L≥5: {w5}; L≥1: {w1})"),
+                        Some(c5.add(&c1, -1.0)),
+                        &[],
+                    );
+                    if loses {
+                        t.verdict = Verdict::NotDecided;
+                        t.reason = "not decided: no gain at L≥5 to compare (the distance reward loses there, 1b)".to_owned();
+                    }
+                    t
+                }
                 (Err(miss), _) | (_, Err(miss)) => g.test(Some(m), statement, None, &miss),
             }
         })
@@ -657,6 +671,24 @@ mod tests {
             by("mjolnir-r")
         );
         assert_eq!(c1.verdict, Verdict::NotDecided);
+        // 1c (L≥5 numbers are 0.8 of L≥1's): gcn gains +10 at L≥1 and +8 at L≥5, a smaller
+        // gain, so contradicted; savn loses 10 and 8, a smaller loss but no gain, so its +2
+        // is shown and decides nothing.
+        let c1c = &tc.claims[0].parts[2];
+        assert!(c1c.title.starts_with("1c"), "{}", c1c.title);
+        let by = |m: &str| {
+            c1c.tests
+                .iter()
+                .find(|t| t.model.as_deref() == Some(m))
+                .unwrap()
+        };
+        assert_eq!(by("gcn").verdict, Verdict::Contradicted, "{:?}", by("gcn"));
+        assert!((by("gcn").observed.unwrap() + 2.0).abs() < 1e-9);
+        let savn = by("savn");
+        assert!((savn.observed.unwrap() - 2.0).abs() < 1e-9, "{savn:?}");
+        assert!(savn.ci.is_some_and(|ci| ci.lo > 0.0), "{savn:?}");
+        assert_eq!(savn.verdict, Verdict::NotDecided, "{savn:?}");
+        assert!(savn.reason.contains("no gain at L≥5"), "{savn:?}");
         // SPL is half of SR: gcn's r_area equals r_bin, so r_bin − r_area holds 0.
         let c2 = tc.claims[1]
             .parts
