@@ -10,6 +10,8 @@
 //! - it holds 0: **not decided at n seeds**.
 //!
 //! A test whose cells are missing, or have fewer than 2 seeds, is not decided, saying which.
+//! Claim 1c (the gain at L≥5 larger than at L≥1) is not decided where the distance reward
+//! loses at L≥5 (1b contradicted): a smaller loss is no larger gain.
 //! Welch's t-test is reported beside the interval for two-cell contrasts. "Best" rewards are
 //! chosen by their observed mean before testing (the paper's own reading of its tables), which
 //! favours the claim a little; only columns without extra reward fields are used.
