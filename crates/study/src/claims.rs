@@ -392,10 +392,11 @@ pub fn test_claims(t: &Table) -> TableClaims {
                     // "Most of all at L≥5" presupposes a gain there: where the distance
                     // rewards lose at L≥5 (1b contradicted), a smaller loss than at L≥1 is no
                     // larger gain, so the difference is shown but decides nothing.
-                    let loses = g
-                        .test(Some(m), String::new(), Some(c5.clone()), &[])
-                        .verdict
-                        == Verdict::Contradicted;
+                    let loses = parts
+                        .iter()
+                        .find(|p: &&Part| p.title.starts_with("1b"))
+                        .and_then(|p| p.tests.iter().find(|t| t.model.as_deref() == Some(m)))
+                        .is_some_and(|t| t.verdict == Verdict::Contradicted);
                     let mut t = g.test(
                         Some(m),
                         format!("{statement} (L≥5: {w5}; L≥1: {w1})"),
@@ -642,17 +643,20 @@ mod tests {
         })
     }
 
+    /// The test of model `m` in part `p`.
+    fn test_of<'a>(p: &'a Part, m: &str) -> &'a Test {
+        p.tests
+            .iter()
+            .find(|t| t.model.as_deref() == Some(m))
+            .unwrap()
+    }
+
     #[test]
     fn claims_give_all_three_outcomes_and_say_why() {
         let s = table();
         let tc = test_claims(&s.tables[0]);
         let c1 = &tc.claims[0].parts[0];
-        let by = |m: &str| {
-            c1.tests
-                .iter()
-                .find(|t| t.model.as_deref() == Some(m))
-                .unwrap()
-        };
+        let by = |m: &str| test_of(c1, m);
         assert_eq!(by("gcn").verdict, Verdict::Supported, "{:?}", by("gcn"));
         assert!((by("gcn").observed.unwrap() - 10.0).abs() < 1e-9);
         assert!(by("gcn").welch.is_some());
@@ -678,12 +682,7 @@ mod tests {
         // is shown and decides nothing.
         let c1c = &tc.claims[0].parts[2];
         assert!(c1c.title.starts_with("1c"), "{}", c1c.title);
-        let by = |m: &str| {
-            c1c.tests
-                .iter()
-                .find(|t| t.model.as_deref() == Some(m))
-                .unwrap()
-        };
+        let by = |m: &str| test_of(c1c, m);
         assert_eq!(by("gcn").verdict, Verdict::Contradicted, "{:?}", by("gcn"));
         assert!((by("gcn").observed.unwrap() + 2.0).abs() < 1e-9);
         let savn = by("savn");
@@ -697,11 +696,7 @@ mod tests {
             .iter()
             .find(|p| p.title.contains("r_area is below that of r_bin at L≥1"))
             .unwrap();
-        let gcn = c2
-            .tests
-            .iter()
-            .find(|t| t.model.as_deref() == Some("gcn"))
-            .unwrap();
+        let gcn = test_of(c2, "gcn");
         assert_eq!(gcn.verdict, Verdict::NotDecided);
         assert_eq!(gcn.reason, "not decided at 3 seeds");
         // Claim 3: gcn gains +10, savn −10; mjolnir-o has one seed, so not decided.
