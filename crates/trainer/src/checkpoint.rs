@@ -150,7 +150,7 @@ pub fn save_keeping(
         .into_iter()
         .filter(|p| {
             let n = file_name(p);
-            n.starts_with("ep-") && n != name
+            is_checkpoint_name(&n) && n != name
         })
         .collect();
     // Names sort by episodes (zero-padded), then by suffix.
