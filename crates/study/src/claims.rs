@@ -10,8 +10,9 @@
 //! - it holds 0: **not decided at n seeds**.
 //!
 //! A test whose cells are missing, or have fewer than 2 seeds, is not decided, saying which.
-//! Claim 1c (the gain at L≥5 larger than at L≥1) is not decided where the distance reward
-//! loses at L≥5 (1b contradicted): a smaller loss is no larger gain.
+//! Claim 1c (the gain at L≥5 larger than at L≥1) is never supported where the distance
+//! reward does not gain at L≥5 (1b's mean difference not above 0): a smaller loss is no larger
+//! gain, so such a test is not decided; a smaller gain or a larger loss still contradicts it.
 //! Welch's t-test is reported beside the interval for two-cell contrasts. "Best" rewards are
 //! chosen by their observed mean before testing (the paper's own reading of its tables), which
 //! favours the claim a little; only columns without extra reward fields are used.
@@ -389,23 +390,21 @@ pub fn test_claims(t: &Table) -> TableClaims {
             let statement = "SR gain of the best distance reward over the best of r_bin, r_base: at L≥5 − at L≥1 > 0".to_owned();
             match (gain(&mut g, m, &SPARSE, Bucket::Long), gain(&mut g, m, &SPARSE, Bucket::All)) {
                 (Ok((c5, w5)), Ok((c1, w1))) => {
-                    // "Most of all at L≥5" presupposes a gain there: where the distance
-                    // rewards lose at L≥5 (1b contradicted), a smaller loss than at L≥1 is no
-                    // larger gain, so the difference is shown but decides nothing.
-                    let loses = parts
-                        .iter()
-                        .find(|p: &&Part| p.title.starts_with("1b"))
-                        .and_then(|p| p.tests.iter().find(|t| t.model.as_deref() == Some(m)))
-                        .is_some_and(|t| t.verdict == Verdict::Contradicted);
+                    // "Most of all at L≥5" presupposes a gain there: where the best distance
+                    // reward's mean SR at L≥5 is not above the best sparse one's, a smaller
+                    // loss than at L≥1 is no larger gain, so the difference is shown but
+                    // supports nothing. A smaller gain, or a larger loss, at L≥5 still
+                    // contradicts the claim.
+                    let gains_at_long = c5.observed(&g.groups).is_some_and(|d| d > 0.0);
                     let mut t = g.test(
                         Some(m),
                         format!("{statement} (L≥5: {w5}; L≥1: {w1})"),
                         Some(c5.add(&c1, -1.0)),
                         &[],
                     );
-                    if loses {
+                    if t.verdict == Verdict::Supported && !gains_at_long {
                         t.verdict = Verdict::NotDecided;
-                        t.reason = "not decided: no gain at L≥5 to compare (the distance reward loses there, 1b)".to_owned();
+                        t.reason = "not decided: no gain at L≥5 to compare (the distance reward's mean is not above the sparse one's there, 1b)".to_owned();
                     }
                     t
                 }
@@ -585,7 +584,7 @@ pub fn markdown(all: &[TableClaims]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::runs::Found;
+    use crate::runs::{Found, Run};
     use crate::study::build;
     use crate::study::tests::run;
 
@@ -641,6 +640,45 @@ mod tests {
             runs,
             ..Found::default()
         })
+    }
+
+    /// MJOLNIR-R's r_depth in the compact study: two seeds gain more at L≥5 than at L≥1,
+    /// one collapses and loses less at L≥5 (fewer long successes to lose), so the difference
+    /// of the gains is above 0 in every resample while the mean gain at L≥5 is a loss.
+    #[test]
+    fn a_smaller_loss_never_supports_1c() {
+        let mut runs = Vec::new();
+        let with_long = |mut r: Run, long: f64| {
+            r.test.summary.long.success = long;
+            r
+        };
+        for (seed, (bin, depth, depth_long)) in
+            [(0.65, 0.70, 0.56), (0.66, 0.01, 0.004), (0.64, 0.73, 0.60)]
+                .into_iter()
+                .enumerate()
+        {
+            let seed = seed as i64 + 1;
+            runs.push(with_long(
+                run("mjolnir-r", "kind = \"binary\"", seed, bin, ""),
+                0.45,
+            ));
+            runs.push(with_long(
+                run("mjolnir-r", "kind = \"depth\"", seed, depth, ""),
+                depth_long,
+            ));
+        }
+        let s = build(Found {
+            runs,
+            ..Found::default()
+        });
+        let tc = test_claims(&s.tables[0]);
+        let c1b = test_of(&tc.claims[0].parts[1], "mjolnir-r");
+        assert!(c1b.observed.unwrap() < 0.0, "{c1b:?}");
+        assert_eq!(c1b.verdict, Verdict::NotDecided, "{c1b:?}");
+        let c1c = test_of(&tc.claims[0].parts[2], "mjolnir-r");
+        assert!(c1c.ci.is_some_and(|ci| ci.lo > 0.0), "{c1c:?}");
+        assert_eq!(c1c.verdict, Verdict::NotDecided, "{c1c:?}");
+        assert!(c1c.reason.contains("no gain at L≥5"), "{c1c:?}");
     }
 
     /// The test of model `m` in part `p`.
