@@ -46,7 +46,7 @@ def main(roots):
         cells = {}
         for log in logs:
             name = os.path.basename(os.path.dirname(log))
-            cell = re.sub(r",?train\.seed=[^,]*", "", name) or name
+            cell = re.sub(r"train\.seed=[^,]*", "", name).replace(",,", ",").strip(",") or name
             cells.setdefault(cell, []).append(wall(log))
         for cell, runs in cells.items():
             seconds = [s for s, _ in runs]
