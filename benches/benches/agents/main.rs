@@ -4,6 +4,11 @@
 //! - `update`: the 30-step A3C update (fork, batched re-forward with autodiff, loss,
 //!   backward, gradients by parameter id, one Adam step).
 //!
+//! - `savn-episode`: SAVN's compact model at batch 8 over episodes of 5, 10 and 30 steps
+//!   whose rows restart out of phase, as a training worker's do: `act` and `update` as above,
+//!   from a state in the middle of the episodes. `act` and `update` start
+//!   every row at step 0 together, which hides how the inner updates in force add up across
+//!   rows.
 //! - `ops`: the floor under one burn operation (flex, with and without autodiff) against the
 //!   same arithmetic in a plain loop.
 //!
@@ -139,35 +144,152 @@ fn bench(c: &mut Criterion) {
                 })
             });
             let (rollout, start, actions) = act(&actor, batch, &mut rng);
-            let n = STEPS * batch;
-            let advantages: Vec<f32> = (0..n).map(|_| rng.random::<f32>() - 0.5).collect();
-            let returns: Vec<f32> = (0..n).map(|_| rng.random::<f32>()).collect();
-            let dev = model.device();
+            let (advantages, returns) = seeded_targets(STEPS * batch, &mut rng);
             let mut global = model.clone();
-            let mut opt: ModuleOptimizer = AdamConfig::new()
-                .with_epsilon(1e-3)
-                .with_amsgrad(true)
-                .init();
-            let loss_cfg = A3cLossConfig::new();
+            let mut opt = optimizer();
+            let targets = Targets {
+                actions,
+                advantages,
+                returns,
+            };
             g.bench_function(BenchmarkId::new("update", &name), |b| {
                 b.iter(|| {
-                    let local = global.clone().fork(&dev);
-                    let out = local.unroll(black_box(&rollout), start.clone());
-                    let loss = loss_cfg.loss(
-                        out.logits,
-                        out.values,
-                        LossTargets {
-                            actions: &actions,
-                            advantages: &advantages,
-                            returns: &returns,
-                            weights: None,
-                        },
-                    );
-                    let grads = GradientsParams::from_grads(loss.total.backward(), &local);
-                    global = opt.step(1e-4, global.clone(), grads);
+                    global = a3c_update(&global, &mut opt, black_box(&rollout), &start, &targets)
                 })
             });
         }
+    }
+    g.finish();
+}
+
+/// Seeded advantages and returns for `n` steps.
+fn seeded_targets(n: usize, rng: &mut ChaCha8Rng) -> (Vec<f32>, Vec<f32>) {
+    let advantages = (0..n).map(|_| rng.random::<f32>() - 0.5).collect();
+    let returns = (0..n).map(|_| rng.random::<f32>()).collect();
+    (advantages, returns)
+}
+
+/// The trainer's optimiser (shared Adam with AMSGrad).
+fn optimizer() -> ModuleOptimizer {
+    AdamConfig::new()
+        .with_epsilon(1e-3)
+        .with_amsgrad(true)
+        .init()
+}
+
+/// What the loss of one rollout needs besides the network's outputs.
+struct Targets {
+    actions: Vec<usize>,
+    advantages: Vec<f32>,
+    returns: Vec<f32>,
+}
+
+/// One A3C update as a worker makes it: fork the global model, re-forward the rollout with
+/// autodiff from the state the acting pass started from, loss, backward, one Adam step.
+fn a3c_update(
+    global: &AnyModel,
+    opt: &mut ModuleOptimizer,
+    rollout: &Rollout,
+    start: &agents::RecurrentState,
+    t: &Targets,
+) -> AnyModel {
+    let local = global.clone().fork(&global.device());
+    let out = local.unroll(rollout, start.clone());
+    let loss = A3cLossConfig::new().loss(
+        out.logits,
+        out.values,
+        LossTargets {
+            actions: &t.actions,
+            advantages: &t.advantages,
+            returns: &t.returns,
+            weights: None,
+        },
+    );
+    let grads = GradientsParams::from_grads(loss.total.backward(), &local);
+    opt.step(1e-4, global.clone(), grads)
+}
+
+/// The episode starts of the `batch` rows at global step `t`, for episodes of `len` steps
+/// spread evenly over the rows (row `r`'s are `r·len/batch` steps out of phase with row 0's).
+fn out_of_phase(t: usize, batch: usize, len: usize) -> Vec<bool> {
+    (0..batch)
+        .map(|row| (t + row * len / batch).is_multiple_of(len))
+        .collect()
+}
+
+/// Acts `STEPS` steps from `state` at global steps `t0..t0 + STEPS` with the restarts of
+/// [`out_of_phase`]; returns the rollout, the actions and the state after the last step.
+fn act_episodes(
+    actor: &AnyModel,
+    steps: &[Inputs],
+    mut state: agents::RecurrentState,
+    t0: usize,
+    len: usize,
+    rng: &mut ChaCha8Rng,
+) -> (Rollout, Vec<usize>, agents::RecurrentState) {
+    let batch = state.batch();
+    let mut rollout = Rollout::new(actor.info().layout, batch);
+    let mut actions = Vec::with_capacity(STEPS * batch);
+    for (k, i) in steps.iter().enumerate() {
+        let starts = out_of_phase(t0 + k, batch, len);
+        state.reset_rows(&starts);
+        let out = actor.forward(i, state);
+        actions.extend(sample_actions(&out.logits, rng));
+        rollout.push(i, &starts);
+        state = out.state;
+    }
+    (rollout, actions, state)
+}
+
+/// SAVN's compact model at batch 8 over out-of-phase episodes of 5, 10 and 30 steps: one
+/// acting rollout, and the update of one rollout, from the state one rollout into the
+/// episodes (so that inner updates are in force, as in training).
+fn savn_episodes(c: &mut Criterion) {
+    let priors = Priors::load(&data_dir()).expect("the priors of the data directory");
+    let dev = Device::flex().autodiff();
+    let model = AnyConfig::preset(ModelKind::Savn, Preset::Compact)
+        .init(&priors, &dev)
+        .expect("the model builds");
+    let batch = 8;
+    let mut g = c.benchmark_group("agents");
+    g.sample_size(10)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(3))
+        .throughput(Throughput::Elements((STEPS * batch) as u64));
+    for len in [5, 10, 30] {
+        let actor = model.valid();
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let steps: Vec<Inputs> = (0..STEPS)
+            .map(|_| inputs(&actor, batch, &mut rng, true))
+            .collect();
+        let fresh = actor.initial_state(batch);
+        let (_, _, warm) = act_episodes(&actor, &steps, fresh, 0, len, &mut rng);
+        let (advantages, returns) = seeded_targets(STEPS * batch, &mut rng);
+        let mut global = model.clone();
+        let mut opt = optimizer();
+        let name = format!("compact/b{batch}/len{len}");
+        g.bench_function(BenchmarkId::new("savn-episode/act", &name), |b| {
+            b.iter(|| {
+                black_box(act_episodes(
+                    &actor,
+                    &steps,
+                    warm.clone(),
+                    STEPS,
+                    len,
+                    &mut rng,
+                ))
+            })
+        });
+        let (rollout, actions, _) =
+            act_episodes(&actor, &steps, warm.clone(), STEPS, len, &mut rng);
+        let targets = Targets {
+            actions,
+            advantages,
+            returns,
+        };
+        g.bench_function(BenchmarkId::new("savn-episode/update", &name), |b| {
+            b.iter(|| global = a3c_update(&global, &mut opt, black_box(&rollout), &warm, &targets))
+        });
     }
     g.finish();
 }
@@ -225,5 +347,5 @@ fn ops(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(agents_benches, bench, ops);
+criterion_group!(agents_benches, bench, savn_episodes, ops);
 criterion_main!(agents_benches);

@@ -2,10 +2,9 @@
 //! window, the update it makes, and the diagnostics that expose it.
 
 use burn::prelude::*;
-use burn::tensor::activation::tanh;
 
 use super::Savn;
-use super::adaptation::{LowRank, Overlay, SavnState, WindowStep};
+use super::adaptation::{LowRank, Overlay, SavnState, Update, WindowStep};
 use crate::blocks::{CELLS, NUM_ACTIONS};
 use crate::model::{self, Adaptation, RecurrentState};
 
@@ -60,7 +59,7 @@ impl Savn {
             .collect()
     }
 
-    /// `g W_effᵀ` for the actor, `W_hh` and `W_ih` of each row.
+    /// `dz W_π,effᵀ` of each row.
     fn actor_t(&self, s: &SavnState, dz: Tensor<2>) -> Tensor<2> {
         let base = dz
             .clone()
@@ -71,23 +70,28 @@ impl Savn {
         }
     }
 
-    fn hh_t(&self, s: &SavnState, dg: Tensor<2>) -> Tensor<2> {
-        let base = dg
+    /// `dg W_hh,effᵀ` of each row and, with `input`, the overlay's part of `dg W_ih,effᵀ`
+    /// (one product through the overlay's right factor for both; the base `W_ih`'s part is
+    /// [`StepFactors::input`](super::adaptation::StepFactors)'s).
+    fn recurrent_t(
+        &self,
+        s: &SavnState,
+        dg: Tensor<2>,
+        input: bool,
+    ) -> (Tensor<2>, Option<Tensor<2>>) {
+        let dh = dg
             .clone()
             .matmul(self.base.lstm.hh.weight.val().transpose());
         match &s.overlay {
-            Some(o) => base + o.hh.apply_t(dg),
-            None => base,
-        }
-    }
-
-    fn ih_t(&self, s: &SavnState, dg: Tensor<2>) -> Tensor<2> {
-        let base = dg
-            .clone()
-            .matmul(self.base.lstm.inputs[0].weight.val().transpose());
-        match &s.overlay {
-            Some(o) => base + o.ih.apply_t(dg),
-            None => base,
+            Some(o) => {
+                let both = o.lstm.apply_t(dg);
+                let [_, width] = both.dims();
+                let hidden = dh.dims()[1];
+                let d_in = width - hidden;
+                let dx = input.then(|| both.clone().narrow(1, 0, d_in));
+                (dh + both.narrow(1, d_in, hidden), dx)
+            }
+            None => (dh, None),
         }
     }
 
@@ -96,7 +100,10 @@ impl Savn {
         stack(
             s.window
                 .iter()
-                .map(|w| Tensor::cat(vec![w.h.clone(), w.probs.clone()], 1))
+                .map(|w| match &w.factors {
+                    Some(f) => f.loss_row.clone(),
+                    None => Tensor::cat(vec![w.h.clone(), w.probs.clone()], 1),
+                })
                 .collect(),
         )
     }
@@ -112,6 +119,7 @@ impl Savn {
         let p = self.config.base.visual.pointwise_width;
         let w_pa_t = self.base.visual.pw_action.weight.val().transpose();
         let w_ea_t = self.base.visual.embed_action.weight.val().transpose();
+        let w_ih = self.base.lstm.inputs[0].weight.val();
         let mut dh_next = Tensor::<2>::zeros([b, hidden], &dev);
         let mut dc_next = Tensor::<2>::zeros([b, hidden], &dev);
         let mut dpi_carry = Tensor::<2>::zeros([b, NUM_ACTIONS], &dev);
@@ -128,21 +136,27 @@ impl Savn {
             // Softmax: dz = π ⊙ (dπ − ⟨dπ, π⟩).
             let dz = w.probs.clone() * (dpi.clone() - (dpi * w.probs.clone()).sum_dim(1));
             let dh = dh_direct + self.actor_t(s, dz.clone()) + dh_next;
-            let tc = tanh(w.c.clone());
-            let d_o = dh.clone() * tc.clone() * w.o.clone() * w.o.clone().neg().add_scalar(1.0);
-            let dc = dh * w.o.clone() * tc.powi_scalar(2).neg().add_scalar(1.0) + dc_next;
-            let d_i = dc.clone() * w.g.clone() * w.i.clone() * w.i.clone().neg().add_scalar(1.0);
-            let d_g = dc.clone() * w.i.clone() * w.g.clone().powi_scalar(2).neg().add_scalar(1.0);
-            let d_f =
-                dc.clone() * w.c_prev.clone() * w.f.clone() * w.f.clone().neg().add_scalar(1.0);
-            let dg = Tensor::cat(vec![d_i, d_f, d_g, d_o], 1);
-            dh_next = self.hh_t(s, dg.clone());
+            let fac = w.factors(&w_ih);
+            let dc = dh.clone() * fac.cell + dc_next;
+            let dg = Tensor::cat(vec![dc.clone(), dc.clone(), dc.clone(), dh], 1) * fac.gates;
+            let (dh_prev, dx_overlay) = self.recurrent_t(s, dg.clone(), t > 0);
+            dh_next = dh_prev;
             dc_next = dc * w.f.clone();
             if t > 0 {
                 // Through the previous step's probabilities: LSTM input → dropout and ReLU of
-                // the pointwise convolution → its action block → action embedding ReLU.
-                let dx = self.ih_t(s, dg.clone()).reshape([b, CELLS, p]) * w.k.clone();
-                let dq = dx.sum_dim(1).reshape([b, p]);
+                // the pointwise convolution (summed over cells) → its action block → action
+                // embedding ReLU.
+                let mut dq = dg
+                    .clone()
+                    .unsqueeze_dim::<3>(1)
+                    .matmul(fac.input)
+                    .reshape([b, p]);
+                if let Some(dx) = dx_overlay {
+                    dq = dq
+                        + (dx.reshape([b, CELLS, p]) * w.k.clone())
+                            .sum_dim(1)
+                            .reshape([b, p]);
+                }
                 let da = dq.matmul(w_pa_t.clone()) * w.a_mask.clone();
                 dpi_carry = da.matmul(w_ea_t.clone());
             }
@@ -167,6 +181,7 @@ impl Savn {
         if !due.iter().any(|d| *d) {
             return Adaptation::default();
         }
+        s.cache_factors(&self.base.lstm.inputs[0].weight.val());
         let f = self.inner_factors(s);
         let dev = f.x.device();
         let scale = model::row_mask3(&due, &dev).mul_scalar(-self.config.inner_lr);
@@ -174,15 +189,9 @@ impl Savn {
         let gate_bias = (f.dg.clone() * scale.clone()).sum_dim(1).mul_scalar(2.0);
         let actor_bias = (f.dz.clone() * scale.clone()).sum_dim(1);
         let gates = gate_bias.dims()[2];
-        let update = Overlay {
-            blocks: vec![due.clone()],
-            terms: self.config.window,
-            ih: LowRank {
-                left: f.x,
-                right: f.dg.clone() * scale.clone(),
-            },
-            hh: LowRank {
-                left: f.h_prev,
+        let update = Update {
+            lstm: LowRank {
+                left: Tensor::cat(vec![f.x, f.h_prev], 2),
                 right: f.dg * scale.clone(),
             },
             actor: LowRank {
@@ -192,10 +201,13 @@ impl Savn {
             gate_bias: gate_bias.reshape([b, gates]),
             actor_bias: actor_bias.reshape([b, NUM_ACTIONS]),
         };
-        s.overlay = Some(match s.overlay.take() {
-            Some(o) => o.merge(update),
-            None => update,
-        });
+        // Each due row writes the slot after its updates in force.
+        let slot: Vec<Option<usize>> = due
+            .iter()
+            .zip(&s.adapted)
+            .map(|(d, a)| d.then_some(*a))
+            .collect();
+        s.overlay = Some(Overlay::write(s.overlay.take(), update, &slot));
         let mut rows = Vec::new();
         for (i, d) in due.iter().enumerate() {
             if *d {

@@ -33,7 +33,12 @@
 //! Each environment (batch row) adapts its own copy of the parameters. An update of a linear
 //! map is a sum of six outer products, so it is kept in low-rank form (`W' = W + Σ lᵣ ⊗ rᵣ`)
 //! and applied as two thin products, never materialised; this keeps SAVN batchable and cheap
-//! at the paper's 3136 × 2048 input matrix.
+//! at the paper's 3136 × 2048 input matrix. The updates in force sit in per-row slots (a row's
+//! `k`-th update of its episode in slot `k`), so a step multiplies at most
+//! `window · gradient_limit` = 24 rank terms however the rows' episodes are phased; the
+//! updates of `W_ih` and `W_hh` have the same right factor (the gates' gradient) and are kept
+//! stacked. What back-propagating through a window step needs besides the incoming gradient
+//! is computed once per step and kept with it, since up to six updates use each step.
 //!
 //! Schedule (`runners/savn_train.py`, `savn_val.py`): a row whose episode has run a multiple of
 //! `window` steps, is not done, and has made fewer than `gradient_limit` = 4 updates, updates
@@ -196,8 +201,8 @@ impl RecurrentStep for Savn {
             .project_recurrent(0, v.x.clone(), carrier.is_some());
         let mut gates = base.lstm.gates_deferred(xproj, state.h.clone(), carrier);
         if let Some(o) = &s.overlay {
-            gates =
-                gates + o.ih.apply(v.x.clone()) + o.hh.apply(state.h.clone()) + o.gate_bias.clone();
+            let xh = Tensor::cat(vec![v.x.clone(), state.h.clone()], 1);
+            gates = gates + o.lstm.apply(xh) + o.gate_bias.clone();
         }
         let l = LstmCell::cell(gates, state.c.clone());
         let mut logits = base.heads.actor.forward(l.h.clone());
@@ -224,6 +229,7 @@ impl RecurrentStep for Savn {
                 probs: probs.clone(),
                 k,
                 a_mask: v.a_pre.greater_elem(0.0).float(),
+                factors: None,
             },
             self.config.window,
         );
@@ -343,5 +349,38 @@ mod tests {
             (compact.window, compact.gradient_limit, compact.tcn_hidden),
             (6, 4, 10)
         );
+    }
+
+    /// However the rows' episodes are phased, the updates in force take one slot per update
+    /// of the row that has most, never more than `gradient_limit`.
+    #[test]
+    fn out_of_phase_rows_hold_at_most_gradient_limit_slots() {
+        let dev = Device::flex();
+        let m = SavnConfig::compact().init(&dev);
+        let (batch, limit, window) = (8, m.config.gradient_limit, m.config.window);
+        let mut i = Inputs::zeros(m.info().layout, batch);
+        for (k, v) in i.visual.iter_mut().enumerate() {
+            *v = (k % 13) as f32 * 0.01;
+        }
+        let mut state = m.initial_state(batch);
+        let mut most = 0;
+        for t in 0..90 {
+            // Row r restarts every 7 + 4r steps (row 7 runs 35-step episodes), out of phase.
+            let starts: Vec<bool> = (0..batch).map(|r| t > 0 && t % (7 + 4 * r) == r).collect();
+            state.reset_rows(&starts);
+            state = m.forward(&i, state).state;
+            let s = SavnState::of(&state).expect("SAVN's state");
+            let held = s.adapted.iter().copied().max().unwrap_or(0);
+            match &s.overlay {
+                Some(o) => {
+                    assert_eq!(o.slots, held, "step {t}");
+                    assert_eq!(o.lstm.left.dims()[1], window * held, "step {t}");
+                    assert_eq!(o.actor.right.dims()[1], window * held, "step {t}");
+                }
+                None => assert_eq!(held, 0, "step {t}"),
+            }
+            most = most.max(held);
+        }
+        assert_eq!(most, limit, "some row reached the limit");
     }
 }
