@@ -93,25 +93,18 @@ fn report(models: &[(ModelKind, Preset, AnyModel)]) {
     }
 }
 
-/// One acting rollout of `STEPS` steps with the inference copy; returns the rollout, the
-/// start state and the actions.
+/// One acting rollout of `STEPS` steps with the inference copy, from a fresh state and
+/// without restarts; returns the rollout, the start state and the actions.
 fn act(
     actor: &AnyModel,
     batch: usize,
     rng: &mut ChaCha8Rng,
 ) -> (Rollout, agents::RecurrentState, Vec<usize>) {
+    let steps: Vec<Inputs> = (0..STEPS)
+        .map(|_| inputs(actor, batch, rng, true))
+        .collect();
     let start = actor.initial_state(batch);
-    let mut state = start.clone();
-    let mut rollout = Rollout::new(actor.info().layout, batch);
-    let mut actions = Vec::with_capacity(STEPS * batch);
-    let starts = vec![false; batch];
-    for _ in 0..STEPS {
-        let i = inputs(actor, batch, rng, true);
-        let out = actor.forward(&i, state);
-        actions.extend(sample_actions(&out.logits, rng));
-        rollout.push(&i, &starts);
-        state = out.state;
-    }
+    let (rollout, actions, _) = act_episodes(actor, &steps, start.clone(), 0, None, rng);
     (rollout, start, actions)
 }
 
@@ -217,21 +210,25 @@ fn out_of_phase(t: usize, batch: usize, len: usize) -> Vec<bool> {
         .collect()
 }
 
-/// Acts `STEPS` steps from `state` at global steps `t0..t0 + STEPS` with the restarts of
-/// [`out_of_phase`]; returns the rollout, the actions and the state after the last step.
+/// Acts one step per input of `steps` from `state` at global steps `t0..`, with the restarts
+/// of [`out_of_phase`] for episodes of `len` steps (none when `len` is `None`); returns the
+/// rollout, the actions and the state after the last step.
 fn act_episodes(
     actor: &AnyModel,
     steps: &[Inputs],
     mut state: agents::RecurrentState,
     t0: usize,
-    len: usize,
+    len: Option<usize>,
     rng: &mut ChaCha8Rng,
 ) -> (Rollout, Vec<usize>, agents::RecurrentState) {
     let batch = state.batch();
     let mut rollout = Rollout::new(actor.info().layout, batch);
-    let mut actions = Vec::with_capacity(STEPS * batch);
+    let mut actions = Vec::with_capacity(steps.len() * batch);
     for (k, i) in steps.iter().enumerate() {
-        let starts = out_of_phase(t0 + k, batch, len);
+        let starts = len.map_or_else(
+            || vec![false; batch],
+            |len| out_of_phase(t0 + k, batch, len),
+        );
         state.reset_rows(&starts);
         let out = actor.forward(i, state);
         actions.extend(sample_actions(&out.logits, rng));
@@ -263,7 +260,7 @@ fn savn_episodes(c: &mut Criterion) {
             .map(|_| inputs(&actor, batch, &mut rng, true))
             .collect();
         let fresh = actor.initial_state(batch);
-        let (_, _, warm) = act_episodes(&actor, &steps, fresh, 0, len, &mut rng);
+        let (_, _, warm) = act_episodes(&actor, &steps, fresh, 0, Some(len), &mut rng);
         let (advantages, returns) = seeded_targets(STEPS * batch, &mut rng);
         let mut global = model.clone();
         let mut opt = optimizer();
@@ -275,13 +272,13 @@ fn savn_episodes(c: &mut Criterion) {
                     &steps,
                     warm.clone(),
                     STEPS,
-                    len,
+                    Some(len),
                     &mut rng,
                 ))
             })
         });
         let (rollout, actions, _) =
-            act_episodes(&actor, &steps, warm.clone(), STEPS, len, &mut rng);
+            act_episodes(&actor, &steps, warm.clone(), STEPS, Some(len), &mut rng);
         let targets = Targets {
             actions,
             advantages,

@@ -49,7 +49,8 @@ impl LowRank {
 
     /// `new` (one slot, `terms` rank terms) written into slot `k` of the rows of `masks[k]`
     /// (`[B, 1, 1]`, 1 for the rows that write slot `k`), for every slot `k` with a mask;
-    /// the other slots and rows keep `old`'s terms. Slots past `old`'s start from zero.
+    /// the other slots and rows keep `old`'s terms. A slot past `old`'s is the first free one
+    /// and has a mask ([`Overlay::write`] asserts it), so its other rows start from zero.
     fn place(old: Option<&LowRank>, new: &LowRank, masks: &[Option<Tensor<3>>]) -> LowRank {
         let terms = new.left.dims()[1];
         let slot = |old: Option<&Tensor<3>>, new: &Tensor<3>, k: usize, m: &Option<Tensor<3>>| {
@@ -60,7 +61,7 @@ impl LowRank {
                 (Some(p), None) => p,
                 (Some(p), Some(m)) => p * m.clone().neg().add_scalar(1.0) + new.clone() * m.clone(),
                 (None, Some(m)) => new.clone() * m.clone(),
-                (None, None) => new.zeros_like(),
+                (None, None) => unreachable!("slot {k} is neither held nor written"),
             }
         };
         let side = |old: Option<&Tensor<3>>, new: &Tensor<3>| {
@@ -273,7 +274,7 @@ impl StepFactors {
             gates,
             cell: w.o.clone() * one_minus(tc.powi_scalar(2)),
             input,
-            loss_row: Tensor::cat(vec![w.h.clone(), w.probs.clone()], 1),
+            loss_row: w.fresh_loss_row(),
         }
     }
 }
@@ -285,6 +286,18 @@ impl WindowStep {
         self.factors
             .clone()
             .unwrap_or_else(|| StepFactors::of(self, w_ih))
+    }
+
+    /// The step's row of the learned loss's input, `[h ‖ π]` `[B, H + 6]`: the cached one if
+    /// an update has used the step.
+    pub(super) fn loss_row(&self) -> Tensor<2> {
+        self.factors
+            .as_ref()
+            .map_or_else(|| self.fresh_loss_row(), |f| f.loss_row.clone())
+    }
+
+    fn fresh_loss_row(&self) -> Tensor<2> {
+        Tensor::cat(vec![self.h.clone(), self.probs.clone()], 1)
     }
 
     /// Forgets the factors: they are recomputed from the mapped tensors when needed.

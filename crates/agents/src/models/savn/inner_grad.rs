@@ -97,15 +97,7 @@ impl Savn {
 
     /// The learned loss input `[B, window, H + 6]` from the window.
     fn loss_input(s: &SavnState) -> Tensor<3> {
-        stack(
-            s.window
-                .iter()
-                .map(|w| match &w.factors {
-                    Some(f) => f.loss_row.clone(),
-                    None => Tensor::cat(vec![w.h.clone(), w.probs.clone()], 1),
-                })
-                .collect(),
-        )
+        stack(s.window.iter().map(WindowStep::loss_row).collect())
     }
 
     /// Hand-written back-propagation of the learned loss through the window.
