@@ -211,6 +211,84 @@ fn a_killed_run_resumes_from_its_last_checkpoint() {
     assert!(listing.results.iter().all(|r| r.summary.all.episodes == 8));
 }
 
+/// A `reference-code` run saves its workers' visited lists with every checkpoint, and a
+/// resumed run starts from them: each list of a later checkpoint begins with the same list of
+/// an earlier one, across the resume too, and holds each state once.
+#[test]
+fn a_resumed_reference_code_run_keeps_its_visited_lists() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let mut cfg = fast(dir.path(), 400);
+    cfg.a3c.workers = 2;
+    cfg.a3c.envs_per_worker = 2;
+    cfg.reward = reward_shaping::RewardConfig::ReferenceCode(Default::default());
+    cfg.train.checkpoint_every = 200;
+    cfg.train.keep_checkpoints = 0;
+    train(&cfg, data(), &run, &Silent).unwrap();
+    let lists = |dir: &Path| {
+        let c = trainer::carried::Carried::read(dir).unwrap();
+        (0..2)
+            .map(|rank| {
+                c.worker(rank)
+                    .expect("every worker saved its lists")
+                    .to_vec()
+            })
+            .collect::<Vec<_>>()
+    };
+    let checkpoints = |run: &Path| {
+        let mut dirs: Vec<_> = std::fs::read_dir(run.join("checkpoints"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.is_dir())
+            .collect();
+        dirs.sort();
+        dirs
+    };
+    let before = checkpoints(&run);
+    assert!(before.len() >= 2, "{before:?}");
+    let first = lists(&before[0]);
+    let trained = lists(before.last().unwrap());
+    // Each list holds each state once: a resume that did not restore the lists into its
+    // environments would report the states they visited again as new.
+    let sets = |w: &[Vec<Vec<Vec<reward_shaping::StateKey>>>]| {
+        for w in w {
+            assert_eq!(w.len(), 2, "two environments");
+            for env in w {
+                assert_eq!(env.len(), 1, "one reference-code term");
+                let distinct: std::collections::HashSet<_> = env[0].iter().collect();
+                assert!(!env[0].is_empty() && distinct.len() == env[0].len());
+            }
+        }
+    };
+    sets(&trained);
+    let prefixes = |early: &[Vec<Vec<Vec<reward_shaping::StateKey>>>],
+                    late: &[Vec<Vec<Vec<reward_shaping::StateKey>>>]| {
+        for (ew, lw) in early.iter().zip(late) {
+            for (e, l) in ew.iter().zip(lw) {
+                assert!(
+                    l[0].starts_with(&e[0]),
+                    "{} then {}",
+                    e[0].len(),
+                    l[0].len()
+                );
+            }
+        }
+    };
+    prefixes(&first, &trained);
+    resume(data(), &run, Some(800), &Silent).unwrap();
+    let after = checkpoints(&run);
+    let resumed = lists(after.last().unwrap());
+    prefixes(&trained, &resumed);
+    sets(&resumed);
+    let keys = |w: &[Vec<Vec<Vec<reward_shaping::StateKey>>>]| -> usize {
+        w.iter().flatten().flatten().map(Vec::len).sum()
+    };
+    assert!(
+        keys(&resumed) > keys(&trained),
+        "the resumed run visited new states"
+    );
+}
+
 /// Trains `cfg` into `run` and returns what the final weights compute on fixed inputs
 /// (parameter ids are random per process, so the weights themselves are not compared).
 fn outputs_after(cfg: &RunConfig, run: &Path) -> Vec<f32> {

@@ -200,6 +200,17 @@ impl NavEnv {
         set.scenes[self.scene].observation(self.state)
     }
 
+    /// The reward's memory (for the `reference-code` reward, what it carries across
+    /// episodes: [`AnyMemory::visited_lists`]).
+    pub fn memory(&self) -> &AnyMemory {
+        &self.memory
+    }
+
+    /// The reward's memory, to restore what a checkpoint saved of it (the visited lists).
+    pub fn memory_mut(&mut self) -> &mut AnyMemory {
+        &mut self.memory
+    }
+
     /// Whether the episode has ended.
     pub fn is_done(&self) -> bool {
         self.done

@@ -27,7 +27,7 @@
 //! ```
 
 use perception::Observation;
-use reward_shaping::{AnyReward, RewardTerms};
+use reward_shaping::{AnyMemory, AnyReward, RewardTerms};
 use scene_core::{Action, AgentState, Target};
 
 use crate::env::{NavEnv, StepLimits};
@@ -311,6 +311,12 @@ impl<'s> VecEnv<'s> {
         &self.envs[i]
     }
 
+    /// Slot `i`'s reward memory, to restore what a checkpoint saved of it (the
+    /// `reference-code` reward's visited lists, [`reward_shaping::AnyMemory::visited_lists`]).
+    pub fn memory_mut(&mut self, i: usize) -> &mut AnyMemory {
+        self.envs[i].memory_mut()
+    }
+
     /// Slot `i`'s current observation (of its last episode when the slot is idle).
     pub fn observation(&self, i: usize) -> Observation<'s> {
         self.envs[i].observation(self.set)
@@ -354,6 +360,53 @@ mod tests {
     use crate::episodes::TrainSampler;
     use crate::testutil::{binary, episodes, world};
     use reward_shaping::TargetSet;
+
+    #[test]
+    fn the_reference_rewards_visited_lists_persist_and_restore() {
+        let set = world();
+        let reward = reward_shaping::RewardConfig::ReferenceCode(Default::default())
+            .build(&std::sync::Arc::new(reward_shaping::RelationPrior::empty()))
+            .unwrap();
+        let list = episodes(6, 4);
+        let mut source = EpisodeList::new(&list, StepLimits::default());
+        let mut envs = VecEnv::new(set, &reward, 2).unwrap();
+        envs.reset(&mut source).unwrap();
+        let mut out = Transitions::default();
+        for a in [
+            Action::RotateLeft,
+            Action::LookDown,
+            Action::Done,
+            Action::RotateRight,
+        ] {
+            envs.step(&[a; 2], &mut source, &mut out).unwrap();
+        }
+        let keys = |envs: &VecEnv<'_>, i: usize| -> Vec<reward_shaping::StateKey> {
+            let lists = envs.env(i).memory().visited_lists();
+            assert_eq!(lists.len(), 1);
+            lists[0].keys_from(0).collect()
+        };
+        // Three states: the Done's is the LookDown's, and the last step is the next
+        // episode's: the list outlives the episode.
+        let first = keys(&envs, 0);
+        assert_eq!(first.len(), 3, "{first:?}");
+        assert_eq!(first[1].horizon, first[0].horizon + 30);
+        // Restored into fresh environments, the lists are the same.
+        let mut again = VecEnv::new(set, &reward, 2).unwrap();
+        for i in 0..2 {
+            let saved = keys(&envs, i);
+            let mut lists = again.memory_mut(i).visited_lists_mut();
+            for k in saved {
+                assert!(lists[0].insert(k));
+            }
+        }
+        again.reset(&mut source).unwrap();
+        assert_eq!(keys(&again, 0), first);
+        assert_eq!(keys(&again, 1), keys(&envs, 1));
+        // The binary reward carries nothing.
+        let binary = binary();
+        let plain = VecEnv::new(set, &binary, 1).unwrap();
+        assert!(plain.env(0).memory().visited_lists().is_empty());
+    }
 
     #[test]
     fn a_fixed_list_plays_each_episode_once_then_idles() {

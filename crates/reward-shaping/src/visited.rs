@@ -8,22 +8,25 @@ const INITIAL_CAPACITY: usize = 4096;
 /// The occupied flag of a packed key; an all-zero slot is empty.
 const OCCUPIED: u128 = 1 << 127;
 
-/// A set of [`StateKey`]s: open addressing with linear probing over packed 128-bit keys.
+/// A set of [`StateKey`]s: open addressing with linear probing over packed 128-bit keys, and
+/// the keys in the order they were inserted ([`VisitedStates::keys_from`]), so that a trainer
+/// can save the set with its checkpoints by appending what is new since the last save.
 ///
-/// Inserting never allocates while the table is at most three-quarters full;
-/// [`VisitedStates::reserve`] (called by the reference reward's reset) keeps room for a whole
-/// episode, so steps stay allocation-free.
+/// Inserting never allocates while the table is at most three-quarters full and the order
+/// has room; [`VisitedStates::reserve`] (called by the reference reward's reset) keeps room
+/// for a whole episode in both, so steps stay allocation-free.
 #[derive(Debug, Clone)]
 pub struct VisitedStates {
     slots: Vec<u128>,
-    len: usize,
+    /// The packed keys in insertion order.
+    order: Vec<u128>,
 }
 
 impl Default for VisitedStates {
     fn default() -> Self {
         VisitedStates {
             slots: vec![0; INITIAL_CAPACITY],
-            len: 0,
+            order: Vec::with_capacity(INITIAL_CAPACITY / 2),
         }
     }
 }
@@ -35,6 +38,16 @@ fn pack(k: StateKey) -> u128 {
         | (u128::from(k.z as u32) << 40)
         | (u128::from(k.rotation) << 32)
         | u128::from(k.horizon as u32)
+}
+
+/// The key of a packed code (the inverse of [`pack`]).
+fn unpack(code: u128) -> StateKey {
+    StateKey {
+        x: (code >> 72) as u32 as i32,
+        z: (code >> 40) as u32 as i32,
+        rotation: (code >> 32) as u8,
+        horizon: code as u32 as i32,
+    }
 }
 
 #[inline]
@@ -49,12 +62,20 @@ fn hash(code: u128, mask: usize) -> usize {
 impl VisitedStates {
     /// Number of states in the set.
     pub fn len(&self) -> usize {
-        self.len
+        self.order.len()
     }
 
     /// Whether the set is empty.
     pub fn is_empty(&self) -> bool {
-        self.len == 0
+        self.order.is_empty()
+    }
+
+    /// The keys inserted after the first `start`, in insertion order (all of them for
+    /// `start` 0; none when `start` is at least [`VisitedStates::len`]).
+    pub fn keys_from(&self, start: usize) -> impl ExactSizeIterator<Item = StateKey> + '_ {
+        self.order[start.min(self.order.len())..]
+            .iter()
+            .map(|c| unpack(*c))
     }
 
     /// Number of slots.
@@ -79,7 +100,7 @@ impl VisitedStates {
     /// Inserts `k`; returns whether it was new.
     #[inline]
     pub fn insert(&mut self, k: StateKey) -> bool {
-        if (self.len + 1) * 4 > self.slots.len() * 3 {
+        if (self.order.len() + 1) * 4 > self.slots.len() * 3 {
             self.grow(self.slots.len() * 2);
         }
         let code = pack(k);
@@ -89,7 +110,7 @@ impl VisitedStates {
             match self.slots[i] {
                 0 => {
                     self.slots[i] = code;
-                    self.len += 1;
+                    self.order.push(code);
                     return true;
                 }
                 c if c == code => return false,
@@ -98,12 +119,19 @@ impl VisitedStates {
         }
     }
 
-    /// Makes room for `additional` insertions below half load, so they never grow the table.
+    /// Makes room for `additional` insertions below half load, so they never grow the table
+    /// nor the order.
     pub fn reserve(&mut self, additional: usize) {
-        let need = (self.len + additional) * 2;
+        let need = (self.order.len() + additional) * 2;
         if need > self.slots.len() {
             self.grow(need.next_power_of_two());
         }
+        self.order.reserve(additional);
+    }
+
+    /// The room the insertion order has without reallocating.
+    pub fn order_capacity(&self) -> usize {
+        self.order.capacity()
     }
 
     fn grow(&mut self, capacity: usize) {
@@ -151,7 +179,11 @@ mod tests {
         assert!(v.contains(key(-4, 7, 3, 30)));
         v.reserve(100_000);
         assert!(v.capacity() >= 2 * 110_001 && v.contains(key(49, 99, 7, 0)));
+        assert!(v.order_capacity() >= 110_001);
         assert!(!v.is_empty());
+        assert_eq!(v.keys_from(0).next(), Some(key(-4, 7, 3, 30)));
+        assert_eq!(v.keys_from(10_001).len(), 0);
+        assert_eq!(v.keys_from(usize::MAX).len(), 0);
     }
 
     proptest! {
@@ -167,6 +199,27 @@ mod tests {
             for k in &model {
                 prop_assert!(v.contains(*k));
             }
+        }
+
+        #[test]
+        fn keys_come_back_in_insertion_order(keys in proptest::collection::vec((any::<i32>(), any::<i32>(), 0u8..8, any::<i32>()), 0..600), cut in 0usize..700) {
+            let mut v = VisitedStates::default();
+            let mut first = Vec::new();
+            for (x, z, r, h) in keys {
+                let k = key(x, z, r, h);
+                if v.insert(k) {
+                    first.push(k);
+                }
+            }
+            prop_assert_eq!(v.keys_from(0).collect::<Vec<_>>(), first.clone());
+            let tail: Vec<StateKey> = v.keys_from(cut).collect();
+            prop_assert_eq!(&tail[..], &first[cut.min(first.len())..]);
+            // Re-inserting the keys in order rebuilds the same set and order.
+            let mut again = VisitedStates::default();
+            for k in v.keys_from(0) {
+                prop_assert!(again.insert(k));
+            }
+            prop_assert_eq!(again.keys_from(0).collect::<Vec<_>>(), first);
         }
     }
 }

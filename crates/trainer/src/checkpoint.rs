@@ -1,8 +1,9 @@
-//! Run checkpoints: the model (agents' burnpack + JSON sidecar), the optimiser state and the
-//! trainer's counters, written atomically.
+//! Run checkpoints: the model (agents' burnpack + JSON sidecar), the optimiser state, the
+//! trainer's counters and, for the `reference-code` reward, the workers' visited lists
+//! ([`Carried`]), written atomically.
 //!
 //! ```text
-//! RUN/checkpoints/ep-000020000/{model.bpk, model.json, optimizer.bpk, state.json}
+//! RUN/checkpoints/ep-000020000/{model.bpk, model.json, optimizer.bpk, state.json[, carried.bin]}
 //! RUN/checkpoints/latest.json      {"dir": "ep-000020000", ...}
 //! ```
 //!
@@ -18,6 +19,7 @@ use agents::burn::optim::ModuleOptimizer;
 use agents::burn::prelude::*;
 use serde::{Deserialize, Serialize};
 
+pub use crate::carried::Carried;
 use crate::config::RunConfig;
 use crate::io::write_atomic;
 use crate::{Error, Result};
@@ -62,7 +64,8 @@ impl Found {
     }
 }
 
-/// Writes a checkpoint of `model` and `opt` into `run/checkpoints/` and returns its folder,
+/// Writes a checkpoint of `model` and `opt` (and nothing carried) into `run/checkpoints/` and
+/// returns its folder,
 /// `ep-NNNNNNNNN` (episodes trained), with a suffix `-001`, `-002`, … when a folder of that
 /// name exists already (a resumed run that trained no further), so that the folder
 /// `latest.json` names is never removed before the new one is in place.
@@ -76,10 +79,11 @@ pub fn save(
     opt: &ModuleOptimizer,
     state: &TrainState,
 ) -> Result<PathBuf> {
-    save_keeping(run, model, opt, state, 2)
+    save_keeping(run, model, opt, state, &Carried::default(), 2)
 }
 
-/// [`save`], keeping the `keep` newest checkpoints (the new one included; 0 keeps all).
+/// [`save`] with what the workers' environments carry (written when there is any), keeping
+/// the `keep` newest checkpoints (the new one included; 0 keeps all).
 ///
 /// # Errors
 /// As [`save`].
@@ -88,6 +92,7 @@ pub fn save_keeping(
     model: &AnyModel,
     opt: &ModuleOptimizer,
     state: &TrainState,
+    carried: &Carried,
     keep: usize,
 ) -> Result<PathBuf> {
     if !agents::all_finite(model) {
@@ -116,6 +121,9 @@ pub fn save_keeping(
     opt.save(&opt_path)
         .map_err(|e| Error::Checkpoint(format!("{}: {e}", opt_path.display())))?;
     let state_json = serde_json::to_string_pretty(state).expect("state serialises");
+    if !carried.is_empty() {
+        carried.write(&tmp)?;
+    }
     write_atomic(&tmp.join("state.json"), state_json.as_bytes())?;
     std::fs::rename(&tmp, &dir).map_err(Error::io(&dir))?;
     let latest = Latest {
@@ -232,16 +240,26 @@ fn newest_complete(root: &Path) -> Result<Option<Found>> {
     Ok(best)
 }
 
-/// Loads a checkpoint's model (onto `device`), optimiser and counters.
+/// A checkpoint, loaded.
+pub struct Loaded {
+    /// The model.
+    pub model: AnyModel,
+    /// The optimiser, with its state.
+    pub opt: ModuleOptimizer,
+    /// The counters.
+    pub state: TrainState,
+    /// What the workers' environments carried (nothing for a checkpoint without
+    /// `carried.bin`).
+    pub carried: Carried,
+}
+
+/// Loads a checkpoint's model (onto `device`), optimiser, counters and what the workers
+/// carried.
 ///
 /// # Errors
 /// [`Error::Checkpoint`] when the model does not match the run's configuration, or a file is
 /// missing or broken.
-pub fn load(
-    found: &Found,
-    device: &Device,
-    cfg: &RunConfig,
-) -> Result<(AnyModel, ModuleOptimizer, TrainState)> {
+pub fn load(found: &Found, device: &Device, cfg: &RunConfig) -> Result<Loaded> {
     let (model, meta) = agents::checkpoint::load_kind(&found.model(), cfg.model.kind, device)?;
     if meta.config != cfg.model_config() {
         return Err(Error::Checkpoint(format!(
@@ -253,7 +271,12 @@ pub fn load(
     let opt = crate::train::adam_for(cfg)
         .load(&opt_path)
         .map_err(|e| Error::Checkpoint(format!("{}: {e}", opt_path.display())))?;
-    Ok((model, opt, found.state))
+    Ok(Loaded {
+        model,
+        opt,
+        state: found.state,
+        carried: Carried::read(&found.dir)?,
+    })
 }
 
 #[cfg(test)]
@@ -289,9 +312,14 @@ mod tests {
         let found = latest(dir.path()).unwrap().unwrap();
         assert_eq!(found.dir, saved);
         assert_eq!(found.state.episodes, 7);
-        let (loaded, opt2, st) = load(&found, &dev, &cfg).unwrap();
-        let loaded: AnyModel = loaded;
+        let Loaded {
+            model: loaded,
+            opt: opt2,
+            state: st,
+            carried,
+        } = load(&found, &dev, &cfg).unwrap();
         assert_eq!(st, state);
+        assert!(carried.is_empty() && !saved.join(crate::carried::FILE).exists());
         let ids = |m: &AnyModel| {
             agents::parameters(m)
                 .into_iter()
@@ -342,16 +370,51 @@ mod tests {
         };
         assert_eq!(count(), 2);
         // Keeping 3, then every one.
+        let none = Carried::default();
         for e in [11, 12] {
-            save_keeping(dir.path(), &b, &opt2, &TrainState { episodes: e, ..st }, 3).unwrap();
+            save_keeping(
+                dir.path(),
+                &b,
+                &opt2,
+                &TrainState { episodes: e, ..st },
+                &none,
+                3,
+            )
+            .unwrap();
         }
         assert_eq!(count(), 3);
         for e in [13, 14, 15] {
-            save_keeping(dir.path(), &b, &opt2, &TrainState { episodes: e, ..st }, 0).unwrap();
+            save_keeping(
+                dir.path(),
+                &b,
+                &opt2,
+                &TrainState { episodes: e, ..st },
+                &none,
+                0,
+            )
+            .unwrap();
         }
         assert_eq!(count(), 6);
-        save_keeping(dir.path(), &b, &opt2, &TrainState { episodes: 16, ..st }, 1).unwrap();
+        // What the workers carried is saved with the checkpoint and loaded back.
+        let carried = Carried::new(vec![vec![vec![vec![reward_shaping::StateKey {
+            x: 3,
+            z: -2,
+            rotation: 5,
+            horizon: 30,
+        }]]]]);
+        let last = save_keeping(
+            dir.path(),
+            &b,
+            &opt2,
+            &TrainState { episodes: 16, ..st },
+            &carried,
+            1,
+        )
+        .unwrap();
         assert_eq!(count(), 1);
+        assert!(last.join(crate::carried::FILE).is_file());
+        let found = latest(dir.path()).unwrap().unwrap();
+        assert_eq!(load(&found, &dev, &cfg).unwrap().carried, carried);
     }
 
     /// A model whose weights went NaN is refused, and the checkpoint before it stays the

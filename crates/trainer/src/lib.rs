@@ -8,7 +8,8 @@
 //!   stepping a lockstep [`nav_env::VecEnv`]; JSONL log, atomic checkpoints and `--resume`;
 //!   progress reported through [`scene_core::Progress`].
 //! - [`rollout`], [`grads`]: GAE returns and advantages, global-norm clipping.
-//! - [`checkpoint`]: run checkpoints (model, optimiser, counters).
+//! - [`checkpoint`]: run checkpoints (model, optimiser, counters, and [`carried`]: what the
+//!   workers' environments carry across episodes, the `reference-code` reward's visited lists).
 //! - [`manifest`]: the run manifest (version, revision, configuration, command line, seeds,
 //!   data, machine, one session per invocation).
 //! - [`eval`]: a trained model as a [`nav_env::Policy`] ([`eval::ModelPolicy`]), and the
@@ -27,6 +28,7 @@
 //! ```
 
 pub mod bounds;
+pub mod carried;
 pub mod checkpoint;
 pub mod compute;
 pub mod config;

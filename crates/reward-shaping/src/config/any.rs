@@ -4,7 +4,7 @@ use super::reward_kinds;
 use crate::{
     AreaReward, Binary, DepthReward, GeodesicMemory, GeodesicReward, NoReward, ObjectMemory,
     ParentReward, PotentialMemory, PotentialReward, ReferenceMemory, ReferenceReward, Reward,
-    RewardTerms, StepContext,
+    RewardTerms, StepContext, VisitedStates,
 };
 
 /// A reward of any configured kind, for holding without generics.
@@ -54,6 +54,31 @@ pub enum AnyMemory {
     Potential(PotentialMemory),
     /// One memory per term of a sum.
     Sum(Vec<AnyMemory>),
+}
+
+impl AnyMemory {
+    /// The visited lists this memory carries across episodes (one per `reference-code` term,
+    /// depth first through sums; none for the other kinds): what a trainer saves with its
+    /// checkpoints so that a resumed run's gate remembers them.
+    pub fn visited_lists(&self) -> Vec<&VisitedStates> {
+        match self {
+            AnyMemory::Reference(r) => vec![r.visited()],
+            AnyMemory::Sum(ms) => ms.iter().flat_map(AnyMemory::visited_lists).collect(),
+            _ => Vec::new(),
+        }
+    }
+
+    /// [`AnyMemory::visited_lists`], to restore saved lists into, in the same order.
+    pub fn visited_lists_mut(&mut self) -> Vec<&mut VisitedStates> {
+        match self {
+            AnyMemory::Reference(r) => vec![r.visited_mut()],
+            AnyMemory::Sum(ms) => ms
+                .iter_mut()
+                .flat_map(AnyMemory::visited_lists_mut)
+                .collect(),
+            _ => Vec::new(),
+        }
+    }
 }
 
 impl AnyReward {

@@ -424,3 +424,45 @@ fn every_table_kind_parses_validates_builds_and_is_listed() {
         assert!(e.contains("no_such_field"), "{name}: {e}");
     }
 }
+
+#[test]
+fn visited_lists_are_the_reference_terms_in_order() {
+    let prior = kitchen_prior();
+    let reference = || RewardConfig::ReferenceCode(ReferenceConfig::default());
+    let sum = RewardConfig::Sum(SumConfig {
+        terms: vec![
+            reference(),
+            RewardConfig::Depth(DepthConfig::default()),
+            RewardConfig::Scaled(ScaledConfig {
+                factor: 2.0,
+                reward: Box::new(reference()),
+            }),
+        ],
+    })
+    .build(&prior)
+    .unwrap();
+    let mut m = sum.new_memory();
+    assert_eq!(m.visited_lists().len(), 2);
+    let frame = [see(1, CounterTop, true, 0.3, 1.0)];
+    let at = |x| crate::StateKey {
+        x,
+        z: 0,
+        rotation: 0,
+        horizon: 0,
+    };
+    sum.step(&mut m, &toaster_step(&frame).with_state(at(4)));
+    // A state restored into the second list only.
+    assert!(m.visited_lists_mut()[1].insert(at(9)));
+    let lists: Vec<Vec<crate::StateKey>> = m
+        .visited_lists()
+        .iter()
+        .map(|v| v.keys_from(0).collect())
+        .collect();
+    assert_eq!(lists, vec![vec![at(4)], vec![at(4), at(9)]]);
+    // The other kinds carry none.
+    let depth = RewardConfig::Depth(DepthConfig::default())
+        .build(&prior)
+        .unwrap();
+    assert!(depth.new_memory().visited_lists().is_empty());
+    assert!(AnyMemory::default().visited_lists_mut().is_empty());
+}

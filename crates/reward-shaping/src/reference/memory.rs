@@ -78,6 +78,12 @@ impl ReferenceMemory {
         &self.visited
     }
 
+    /// The worker's visited list, to restore a saved one into (a trainer's checkpoint): the
+    /// states inserted are the ones the gate then treats as visited.
+    pub fn visited_mut(&mut self) -> &mut VisitedStates {
+        &mut self.visited
+    }
+
     /// Whether object `object` is in the seen list.
     pub fn is_seen(&self, object: u32) -> bool {
         self.slot(object).seen

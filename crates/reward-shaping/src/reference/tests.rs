@@ -358,6 +358,7 @@ fn an_episode_of_new_states_does_not_grow_the_visited_list() {
     for episode in 0..6i32 {
         r.reset(&mut m);
         let capacity = m.visited().capacity();
+        let order = m.visited().order_capacity();
         for i in 0..EPISODE_HEADROOM as i32 {
             let ctx = StepContext::new(MoveAhead, Toaster, Kitchen, &frame).with_state(StateKey {
                 x: i,
@@ -368,6 +369,7 @@ fn an_episode_of_new_states_does_not_grow_the_visited_list() {
             r.step(&mut m, &ctx);
         }
         assert_eq!(m.visited().capacity(), capacity, "episode {episode}");
+        assert_eq!(m.visited().order_capacity(), order, "episode {episode}");
         assert_eq!(m.visited().len(), (episode as usize + 1) * EPISODE_HEADROOM);
     }
 }

@@ -32,7 +32,7 @@ use reward_shaping::{AnyReward, RewardTerms};
 use scene_core::{DataDir, Progress};
 use serde::{Deserialize, Serialize};
 
-use crate::checkpoint::{self, TrainState};
+use crate::checkpoint::{self, Carried, TrainState};
 use crate::config::RunConfig;
 use crate::io::{read_if_exists, write_atomic};
 use crate::manifest::{MANIFEST_FILE, Manifest, Provenance, SessionStart};
@@ -82,6 +82,8 @@ pub(crate) struct Shared {
     pub(crate) model: AnyModel,
     pub(crate) opt: ModuleOptimizer,
     pub(crate) updates: u64,
+    /// The workers' visited lists as of each one's last update, saved with the checkpoints.
+    pub(crate) carried: Carried,
 }
 
 pub(crate) struct Counters {
@@ -446,12 +448,19 @@ fn run_session(
     let reward = reward_for(&cfg, data)?;
     let scenes = load_scenes(&cfg, data, &cfg.scenes.train_scenes(), progress_to)?;
     let device = device.autodiff();
-    let (model, opt, mut progress) = match &state {
+    let checkpoint::Loaded {
+        model,
+        opt,
+        state: mut progress,
+        carried,
+    } = match &state {
         Some(s) => checkpoint::load(s, &device, &cfg)?,
-        None => {
-            let model = cfg.model_config().init(&priors, &device)?;
-            (model, adam_for(&cfg), TrainState::default())
-        }
+        None => checkpoint::Loaded {
+            model: cfg.model_config().init(&priors, &device)?,
+            opt: adam_for(&cfg),
+            state: TrainState::default(),
+            carried: Carried::default(),
+        },
     };
     let log_path = out.join(LOG_FILE);
     // A fresh run starts in an empty folder (`clear_for_fresh_run`), so only a resume has a log.
@@ -463,6 +472,7 @@ fn run_session(
         model,
         opt,
         updates: progress.updates,
+        carried,
     });
     let counters = Counters {
         episodes: AtomicU64::new(progress.episodes),
@@ -501,7 +511,14 @@ fn run_session(
             .lock()
             .expect("no worker panicked while holding the lock");
         progress.updates = g.updates;
-        checkpoint::save_keeping(out, &g.model, &g.opt, &progress, cfg.train.keep_checkpoints)?
+        checkpoint::save_keeping(
+            out,
+            &g.model,
+            &g.opt,
+            &progress,
+            &g.carried,
+            cfg.train.keep_checkpoints,
+        )?
     };
     let seconds = started.elapsed().as_secs_f64();
     Ok(TrainReport {

@@ -289,7 +289,14 @@ pub(super) fn monitor(
             progress.episodes = done;
             progress.frames = counters.frames.load(Ordering::SeqCst);
             progress.updates = g.updates;
-            checkpoint::save_keeping(out, &g.model, &g.opt, progress, cfg.train.keep_checkpoints)?;
+            checkpoint::save_keeping(
+                out,
+                &g.model,
+                &g.opt,
+                progress,
+                &g.carried,
+                cfg.train.keep_checkpoints,
+            )?;
             drop(g);
             next_ckpt = (done / cfg.train.checkpoint_every + 1) * cfg.train.checkpoint_every;
         }

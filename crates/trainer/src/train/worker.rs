@@ -17,9 +17,11 @@ use nav_env::episodes::TrainSampler;
 use nav_env::{Sampled, Transitions, VecEnv};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use reward_shaping::StateKey;
 use scene_core::Action;
 
 use super::{Counters, Ctx, Event, Shared, poisoned, scalar, worker_seed};
+use crate::checkpoint::Carried;
 use crate::grads::clip_global_norm;
 use crate::rollout::batched_returns_and_advantages;
 use crate::{Error, Result};
@@ -69,8 +71,11 @@ pub(super) fn worker(
     let mut source = Sampled::new(&mut sampler, &targets, cfg.train.limits.train);
     let b = cfg.a3c.envs_per_worker;
     let mut envs = VecEnv::new(ctx.scenes, ctx.reward, b)?;
+    let (layout, mut synced) = {
+        let g = shared.lock().map_err(poisoned)?;
+        (g.model.info().layout, restore(rank, &g.carried, &mut envs)?)
+    };
     envs.reset(&mut source)?;
-    let layout = shared.lock().map_err(poisoned)?.model.info().layout;
     let first = ctx.encoder.target(envs.env(0).target())?;
     let mut acting = Acting {
         inputs: Inputs::zeros(layout, b),
@@ -116,6 +121,7 @@ pub(super) fn worker(
             start_state.clone(),
         )?;
         let bootstrap = bootstrap_values(ctx, &inference, &envs, &mut acting, &state)?;
+        let new_states = new_visited(&envs, &mut synced);
         update(
             rank,
             ctx,
@@ -127,10 +133,74 @@ pub(super) fn worker(
             &acting,
             start_state,
             &bootstrap,
+            new_states,
         )?;
         carried = Some(state.detach());
     }
     Ok(())
+}
+
+/// Restores worker `rank`'s saved visited lists (if `carried` has any) into its environments'
+/// reward memories; returns how many keys each list then holds, `[environment][list]`.
+///
+/// # Errors
+/// [`Error::Checkpoint`] when the saved lists do not fit the run's environments (another
+/// number of environments or of lists per environment).
+fn restore(rank: usize, carried: &Carried, envs: &mut VecEnv<'_>) -> Result<Vec<Vec<usize>>> {
+    if let Some(saved) = carried.worker(rank) {
+        if saved.len() != envs.num_envs() {
+            return Err(Error::Checkpoint(format!(
+                "the checkpoint's visited lists are for {} environments of worker {rank}, the \
+                 run has {}",
+                saved.len(),
+                envs.num_envs()
+            )));
+        }
+        for (i, lists) in saved.iter().enumerate() {
+            let mut into = envs.memory_mut(i).visited_lists_mut();
+            if lists.len() != into.len() {
+                return Err(Error::Checkpoint(format!(
+                    "the checkpoint has {} visited lists for environment {i} of worker {rank}, \
+                     the run's reward has {}",
+                    lists.len(),
+                    into.len()
+                )));
+            }
+            for (list, keys) in into.iter_mut().zip(lists) {
+                for k in keys {
+                    list.insert(*k);
+                }
+            }
+        }
+    }
+    Ok((0..envs.num_envs())
+        .map(|i| {
+            let lists = envs.env(i).memory().visited_lists();
+            lists.iter().map(|v| v.len()).collect()
+        })
+        .collect())
+}
+
+/// The keys the environments' visited lists gained since `synced` (`[environment][list]`,
+/// the lengths last reported), which it then advances.
+fn new_visited(envs: &VecEnv<'_>, synced: &mut [Vec<usize>]) -> Vec<Vec<Vec<StateKey>>> {
+    synced
+        .iter_mut()
+        .enumerate()
+        .map(|(i, seen)| {
+            let lists = envs.env(i).memory().visited_lists();
+            seen.resize(lists.len(), 0);
+            lists
+                .iter()
+                .zip(seen.iter_mut())
+                .map(|(v, n)| {
+                    let new = v.keys_from(*n).collect();
+                    *n = v.len();
+                    new
+                })
+                .collect()
+        })
+        .collect()
 }
 
 /// Acts for one rollout (at most `a3c.rollout` steps; with one environment, until its episode
@@ -237,6 +307,7 @@ fn update(
     a: &Acting,
     start_state: RecurrentState,
     bootstrap: &[f32],
+    new_states: Vec<Vec<Vec<StateKey>>>,
 ) -> Result<()> {
     let cfg = ctx.cfg;
     let b = cfg.a3c.envs_per_worker;
@@ -310,6 +381,8 @@ fn update(
         let s = &mut *g;
         s.model = s.opt.step(cfg.a3c.lr, s.model.clone(), grads);
         s.updates += 1;
+        // The states the rollout visited join the checkpoints with the update they fed.
+        s.carried.append(rank, new_states);
     }
     let _ = tx.send(Event::Update {
         loss: parts,
