@@ -370,29 +370,17 @@ mod tests {
         };
         assert_eq!(count(), 2);
         // Keeping 3, then every one.
+        let save_at = |episodes, carried: &Carried, keep| {
+            let state = TrainState { episodes, ..st };
+            save_keeping(dir.path(), &b, &opt2, &state, carried, keep).unwrap()
+        };
         let none = Carried::default();
         for e in [11, 12] {
-            save_keeping(
-                dir.path(),
-                &b,
-                &opt2,
-                &TrainState { episodes: e, ..st },
-                &none,
-                3,
-            )
-            .unwrap();
+            save_at(e, &none, 3);
         }
         assert_eq!(count(), 3);
         for e in [13, 14, 15] {
-            save_keeping(
-                dir.path(),
-                &b,
-                &opt2,
-                &TrainState { episodes: e, ..st },
-                &none,
-                0,
-            )
-            .unwrap();
+            save_at(e, &none, 0);
         }
         assert_eq!(count(), 6);
         // What the workers carried is saved with the checkpoint and loaded back.
@@ -402,15 +390,7 @@ mod tests {
             rotation: 5,
             horizon: 30,
         }]]]]);
-        let last = save_keeping(
-            dir.path(),
-            &b,
-            &opt2,
-            &TrainState { episodes: 16, ..st },
-            &carried,
-            1,
-        )
-        .unwrap();
+        let last = save_at(16, &carried, 1);
         assert_eq!(count(), 1);
         assert!(last.join(crate::carried::FILE).is_file());
         let found = latest(dir.path()).unwrap().unwrap();
