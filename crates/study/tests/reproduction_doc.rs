@@ -7,6 +7,7 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::LazyLock;
 
 use study::study::{Metric, Reading};
 use study::table;
@@ -127,7 +128,12 @@ fn repo() -> PathBuf {
 
 /// The report's tables of the committed compact records, by (reading, metric), and the paper's
 /// by metric.
-fn generated() -> (BTreeMap<(Reading, Metric), Rows>, BTreeMap<Metric, Rows>) {
+type Generated = (BTreeMap<(Reading, Metric), Rows>, BTreeMap<Metric, Rows>);
+
+/// [`generated`], built once for all the tests of this file (it reads every record).
+static GENERATED: LazyLock<Generated> = LazyLock::new(generated);
+
+fn generated() -> Generated {
     let roots = ["results/compact-text", "results/compact-reference"].map(|r| repo().join(r));
     let study = study::study::build(study::runs::discover(&roots));
     assert!(
@@ -256,8 +262,8 @@ fn check(
 
 #[test]
 fn the_documents_tables_read_as_the_report_of_the_committed_records() {
-    let (ours, paper) = generated();
-    let compared = check("docs/REPRODUCTION.md", &ours, &paper) + check("README.md", &ours, &paper);
+    let (ours, paper) = &*GENERATED;
+    let compared = check("docs/REPRODUCTION.md", ours, paper) + check("README.md", ours, paper);
     // The sections of GCN, MJOLNIR-O and MJOLNIR-R under both readings and SAVN's hold 30
     // such rows (random and oracle not counted); fewer means the parser stopped seeing them.
     assert!(compared >= 30, "only {compared} rows compared");
@@ -265,7 +271,7 @@ fn the_documents_tables_read_as_the_report_of_the_committed_records() {
 
 #[test]
 fn a_changed_cell_is_caught() {
-    let (ours, paper) = generated();
+    let (ours, paper) = &*GENERATED;
     let text = std::fs::read_to_string(repo().join("docs/REPRODUCTION.md")).unwrap();
     let row = text
         .lines()
@@ -278,7 +284,7 @@ fn a_changed_cell_is_caught() {
     let file = dir.path().join("doc.md");
     let caught = std::panic::catch_unwind(|| {
         // `check` reads relative to the repository; an absolute path replaces it.
-        check(file.to_str().unwrap(), &ours, &paper)
+        check(file.to_str().unwrap(), ours, paper)
     });
     let message = caught.expect_err("the changed cell is caught");
     let message = message
