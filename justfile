@@ -28,9 +28,12 @@ props n="1024":
 doc:
     RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked
 
-# Criterion benchmarks, e.g. `just bench --bench scene`.
-bench *args:
-    cargo bench -p benches {{args}}
+# Over `--workspace`, so features resolve as for `just test` and its release build of burn is
+# reused; `cargo bench -p benches` resolves them for the benches crate alone (indicatif's
+# portable-atomic feature, matrixmultiply's cgemm, … are off there) and rebuilds burn once.
+# Criterion benchmarks: all, one area (`just bench scene`), options after `--`.
+bench area="*" *args:
+    cargo bench --workspace --locked --bench '{{area}}' {{args}}
 
 # Compile every bench and run each once (no timing).
 bench-check:
