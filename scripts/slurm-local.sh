@@ -2,8 +2,11 @@
 # Runs a sweep as a Slurm array on a single-node Slurm started on this machine (slurmctld and
 # slurmd, with munge for authentication), to check `objnav sweep --slurm` end to end without a
 # cluster. Needs root and Debian's slurmctld, slurmd, slurm-client and munge packages (it
-# installs them with apt-get when they are missing). Everything it writes lives in a temporary
-# folder; the daemons are stopped when it exits. See docs/EXPERIMENTS.md.
+# installs them with apt-get when they are missing). The daemons' configuration, key and state
+# live in a temporary folder, and the daemons are stopped when it exits; the runs, their
+# evaluations and the tasks' logs go to the sweep's `out` folder, as on a cluster. Runs already
+# done there are skipped by the tasks (the script says how many before it submits): remove
+# the folder first to train them all again. See docs/EXPERIMENTS.md.
 #
 #   scripts/slurm-local.sh [SWEEP.toml] [TASKS]     (default: configs/sweep-quick.toml, 2)
 set -euo pipefail
@@ -76,13 +79,24 @@ for _ in $(seq 1 60); do
 done
 sinfo
 
-"$bin" sweep "$sweep" --slurm "$work/sweep.sbatch" --tasks "$tasks" --time 00:30:00
+before=$("$bin" sweep "$sweep" --dry-run | tail -n +2 | grep -c ' done ' || true)
+echo "runs of $sweep already done before submitting (the tasks skip them): $before"
+"$bin" sweep "$sweep" --slurm "$work/sweep.sbatch" --tasks "$tasks" --time 00:30:00 --eval
+grep 'sweep ' "$work/sweep.sbatch"
 sbatch --wait "$work/sweep.sbatch"
-sacct_ok=$(squeue -h | wc -l)
-echo "jobs left in the queue: $sacct_ok"
+echo "jobs left in the queue: $(squeue -h | wc -l)"
 "$bin" sweep "$sweep" --dry-run
 if "$bin" sweep "$sweep" --dry-run | tail -n +2 | grep -vq ' done '; then
     echo "error: some runs of the sweep are not done" >&2
     exit 1
 fi
-echo "every run of $sweep is done; the tasks' logs are in the sweep's slurm/ folder"
+# Each task evaluated its runs (`--eval` in the array script): every run has its selection.
+missing=0
+while read -r _ _ dir; do
+    if [ ! -f "$dir/selection.json" ]; then
+        echo "error: $dir was not evaluated (no selection.json)" >&2
+        missing=1
+    fi
+done < <("$bin" sweep "$sweep" --dry-run | tail -n +2)
+[ "$missing" = 0 ] || exit 1
+echo "every run of $sweep is done and evaluated; the tasks' logs are in the sweep's slurm/ folder"

@@ -265,6 +265,19 @@ fn one_run(
     Ok(said)
 }
 
+/// The flags of this command that each Slurm task repeats: what the tasks do after training
+/// (`--eval`) and where their networks run (`--device`).
+fn task_args(args: &Args) -> Vec<String> {
+    let mut flags = Vec::new();
+    if args.eval {
+        flags.push("--eval".to_owned());
+    }
+    if args.device != Compute::default() {
+        flags.extend(["--device".to_owned(), args.device.name().to_owned()]);
+    }
+    flags
+}
+
 /// `--slurm FILE`: the array script, written atomically.
 fn write_slurm(
     args: &Args,
@@ -286,6 +299,7 @@ fn write_slurm(
             cpus,
             time: args.time.clone(),
             binary,
+            task_args: task_args(args),
         },
     );
     trainer::io::write_atomic(script, text.as_bytes())?;

@@ -506,15 +506,42 @@ fn a_sweep_trains_its_grid_skips_what_is_done_and_writes_a_slurm_array() {
         script.to_str().unwrap(),
         "--tasks",
         "3",
+        "--eval",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = std::fs::read_to_string(&script).unwrap();
     assert!(text.contains("#SBATCH --array=0-2"), "{text}");
+    // Each task does what the writing command would: here, evaluate after training.
     assert!(
-        text.contains("--shard \"${SLURM_ARRAY_TASK_ID}/3\""),
+        text.contains("--shard \"${SLURM_ARRAY_TASK_ID}/3\" --eval --quiet"),
         "{text}"
     );
     assert!(out.join("slurm").is_dir());
+
+    // A longer budget makes the finished runs partial: the sweep resumes one from its last
+    // checkpoint (not from scratch) and trains it to the new total.
+    let longer = std::fs::read_to_string(&sweep)
+        .unwrap()
+        .replace("\"train.episodes\" = 40", "\"train.episodes\" = 80");
+    std::fs::write(&sweep, longer).unwrap();
+    let one = ["--only", "reward.kind=area", "--only", "train.seed=2"];
+    let o = objnav(&[&["sweep", sweep_s, "--dry-run"][..], &one[..]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let said = stdout(&o);
+    assert!(
+        said.contains("resumes at ") && said.contains("/80"),
+        "{said}"
+    );
+    let o = objnav(&[&["sweep", sweep_s, "--quiet"][..], &one[..]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let said = stdout(&o);
+    assert!(said.contains("resumed at "), "{said}");
+    let o = objnav(&[&["sweep", sweep_s, "--dry-run"][..], &one[..]].concat());
+    let said = stdout(&o);
+    assert!(
+        said.contains(" done ") && !said.contains("resumes"),
+        "{said}"
+    );
 
     // A bad axis fails at once, naming the run and the field.
     std::fs::write(&sweep, "[axes]\n\"a3c.lrr\" = [1, 2]\n").unwrap();

@@ -444,6 +444,9 @@ pub struct SlurmOptions {
     pub time: String,
     /// The `objnav` binary the tasks run.
     pub binary: PathBuf,
+    /// Flags every task passes on to `objnav sweep` after `--shard` (such as `--eval` or
+    /// `--device cuda`), so a task does what the command that wrote the script would do.
+    pub task_args: Vec<String>,
 }
 
 /// An `sbatch --array` script that runs `sweep_file` as `opts.tasks` shards, each logging to
@@ -466,8 +469,13 @@ pub fn slurm_script(sweep_file: &Path, sweep: &Sweep, opts: &SlurmOptions) -> St
          #SBATCH --output={out}/slurm/%A_%a.log\n\
          set -euo pipefail\n\
          mkdir -p {out}/slurm\n\
-         exec {binary} sweep {file} --shard \"${{SLURM_ARRAY_TASK_ID}}/{tasks}\" --quiet\n",
+         exec {binary} sweep {file} --shard \"${{SLURM_ARRAY_TASK_ID}}/{tasks}\"{extra} --quiet\n",
         file = sweep_file.display(),
+        extra = opts
+            .task_args
+            .iter()
+            .map(|a| format!(" {a}"))
+            .collect::<String>(),
         tasks = opts.tasks,
         runs = sweep.len(),
         cpus = opts.cpus,
@@ -773,6 +781,7 @@ mod tests {
                 cpus: 2,
                 time: "12:00:00".into(),
                 binary: "/opt/objnav".into(),
+                task_args: vec!["--eval".into(), "--device".into(), "cuda".into()],
             },
         );
         assert!(script.starts_with("#!/usr/bin/env bash\n"));
@@ -781,7 +790,8 @@ mod tests {
             "#SBATCH --cpus-per-task=2",
             "#SBATCH --time=12:00:00",
             "#SBATCH --output=runs/x/slurm/%A_%a.log",
-            "/opt/objnav sweep sweeps/x.toml --shard \"${SLURM_ARRAY_TASK_ID}/4\"",
+            "exec /opt/objnav sweep sweeps/x.toml --shard \"${SLURM_ARRAY_TASK_ID}/4\" \
+             --eval --device cuda --quiet\n",
             "over 12 runs",
         ] {
             assert!(script.contains(needle), "{needle} in\n{script}");

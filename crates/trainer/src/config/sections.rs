@@ -183,8 +183,9 @@ pub struct TrainSection {
     pub log_every: u64,
     /// Write a checkpoint every this many episodes (and at the end).
     pub checkpoint_every: u64,
-    /// How many checkpoints to keep, the newest (at least 1); 0 keeps every one, as model
-    /// selection over checkpoints needs.
+    /// How many checkpoints to keep, the newest; 0 (the default) keeps every one, as model
+    /// selection over checkpoints needs and as the reference does (it keeps each checkpoint
+    /// for its `full_eval.py` to choose among).
     pub keep_checkpoints: usize,
     /// Draw a progress bar (on a terminal).
     pub progress: bool,
@@ -198,7 +199,7 @@ impl Default for TrainSection {
             limits: StepLimits::default(),
             log_every: 1_000,
             checkpoint_every: 20_000,
-            keep_checkpoints: 2,
+            keep_checkpoints: 0,
             progress: true,
         }
     }
