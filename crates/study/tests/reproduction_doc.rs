@@ -3,12 +3,15 @@
 //! results/compact-reference` writes it, so a table cannot go stale when a run lands, nor be
 //! edited by hand. Bold is not compared (a table of a few columns bolds its own best), nor are
 //! the random and oracle rows (their results are computed by `--baselines`, not committed).
+//! The claims table of `docs/REPRODUCTION.md` is held to the report's claim tests the same way:
+//! each verdict, and each contrast and interval bound it quotes.
 #![allow(clippy::unwrap_used, reason = "a failed setup is a failed test")]
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::LazyLock;
 
+use study::claims::{Part, TableClaims, Verdict, verdict_name};
 use study::study::{Metric, Reading};
 use study::table;
 
@@ -126,14 +129,9 @@ fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-/// The report's tables of the committed compact records, by (reading, metric), and the paper's
-/// by metric.
-type Generated = (BTreeMap<(Reading, Metric), Rows>, BTreeMap<Metric, Rows>);
-
-/// [`generated`], built once for all the tests of this file (it reads every record).
-static GENERATED: LazyLock<Generated> = LazyLock::new(generated);
-
-fn generated() -> Generated {
+/// The study of the committed compact records, built once for all the tests of this file (it
+/// reads every record).
+static STUDY: LazyLock<study::study::Study> = LazyLock::new(|| {
     let roots = ["results/compact-text", "results/compact-reference"].map(|r| repo().join(r));
     let study = study::study::build(study::runs::discover(&roots));
     assert!(
@@ -141,6 +139,18 @@ fn generated() -> Generated {
         "records that the report skips: {:?}",
         study.skipped
     );
+    study
+});
+
+/// The report's tables of the committed compact records, by (reading, metric), and the paper's
+/// by metric.
+type Generated = (BTreeMap<(Reading, Metric), Rows>, BTreeMap<Metric, Rows>);
+
+/// [`generated`], built once for all the tests of this file.
+static GENERATED: LazyLock<Generated> = LazyLock::new(generated);
+
+fn generated() -> Generated {
+    let study = &*STUDY;
     let mut ours = BTreeMap::new();
     for t in &study.tables {
         assert!(
@@ -305,4 +315,192 @@ fn column_keys_carry_the_bucket_over() {
     );
     assert_eq!(normalise("**35.3 (0.0)** <sup>n=1</sup>"), "35.3 (0.0)");
     assert_eq!(normalise("—"), "");
+}
+
+/// The claims the report tests on the committed records, by reading.
+fn claims_by_reading() -> BTreeMap<Reading, TableClaims> {
+    STUDY
+        .tables
+        .iter()
+        .map(|t| (t.reading, study::claims::test_claims(t)))
+        .collect()
+}
+
+/// The parts of `claims` a row of the documents' claims table stands for, from its `test`
+/// cell: `SR L≥1, best distance − best sparse` is 1a, `SPL L≥5, r_bin − r_area` the part
+/// "2: SPL of r_area is below that of r_bin at L≥5", and so on.
+fn parts_of<'a>(test: &str, claims: &'a TableClaims) -> Vec<&'a Part> {
+    let all = claims.claims.iter().flat_map(|c| &c.parts);
+    let test = test.replace('−', "-");
+    let wanted: Box<dyn Fn(&str) -> bool> = if test.starts_with("SR L≥1, best distance") {
+        Box::new(|t| t.starts_with("1a:"))
+    } else if test.starts_with("SR L≥5, best distance") {
+        Box::new(|t| t.starts_with("1b:"))
+    } else if test.starts_with("(L≥5 gain) - (L≥1 gain)") {
+        Box::new(|t| t.starts_with("1c:"))
+    } else if test.starts_with("SR gain") {
+        Box::new(|t| t.starts_with("3:"))
+    } else if let Some(rest) = test.strip_prefix("SPL ") {
+        let (bucket, pair) = rest.split_once(", ").unwrap_or(("", ""));
+        let (base, dist) = pair.split_once(" - ").unwrap_or(("", ""));
+        let title = format!("2: SPL of {dist} is below that of {base} at {bucket}");
+        Box::new(move |t| t == title)
+    } else {
+        Box::new(|_| false)
+    };
+    all.filter(|p| wanted(&p.title)).collect()
+}
+
+/// The signed numbers of a cell (`+0.4`, `−64.2`), which must each be a contrast or an interval
+/// bound of the row's tests.
+fn signed_numbers(cell: &str) -> Vec<f64> {
+    let chars: Vec<char> = cell.chars().collect();
+    let mut out = Vec::new();
+    for (i, &c) in chars.iter().enumerate() {
+        if !matches!(c, '+' | '−') {
+            continue;
+        }
+        let digits: String = chars[i + 1..]
+            .iter()
+            .take_while(|d| d.is_ascii_digit() || **d == '.')
+            .collect();
+        if let Ok(v) = digits.parse::<f64>()
+            && digits.contains('.')
+        {
+            out.push(if c == '−' { -v } else { v });
+        }
+    }
+    out
+}
+
+/// Checks the claims table of `file` (the table whose header starts `claim | test`) against
+/// the report's tests: each reading's cell must open with the part's aggregate verdict in bold
+/// (all parts of the row alike), or say `not tested` where the report could test nothing, and
+/// every signed number in it must be one of the row's contrasts or interval bounds (within
+/// rounding); a cell that gives numbers gives every per-model contrast. Returns the cells
+/// compared.
+fn check_claims(file: &str, by_reading: &BTreeMap<Reading, TableClaims>) -> usize {
+    let text = std::fs::read_to_string(repo().join(file)).unwrap();
+    let Some(t) = tables(&text)
+        .into_iter()
+        .find(|t| t.header.len() >= 3 && t.header[0] == "claim" && t.header[1] == "test")
+    else {
+        panic!("{file}: no claims table (header `| claim | test | …`)");
+    };
+    let columns: Vec<(usize, Reading)> = t
+        .header
+        .iter()
+        .enumerate()
+        .filter_map(|(i, h)| {
+            if h.starts_with("the text's reading") {
+                Some((i, Reading::PaperText))
+            } else if h.starts_with("the code's reading") {
+                Some((i, Reading::ReferenceCode))
+            } else {
+                None
+            }
+        })
+        .collect();
+    assert_eq!(columns.len(), 2, "{file}:{}: the readings' columns", t.line);
+    let close = |a: f64, b: f64| (a - b).abs() < 0.051;
+    let mut problems = Vec::new();
+    let mut compared = 0;
+    for row in &t.rows {
+        for &(col, reading) in &columns {
+            let at = format!("{file}:{}: row {:?}, {reading:?}", t.line, row[1]);
+            let cell = &row[col];
+            let parts = parts_of(&row[1], &by_reading[&reading]);
+            if parts.is_empty() {
+                problems.push(format!("{at}: the report has no such test"));
+                continue;
+            }
+            let tests: Vec<_> = parts.iter().flat_map(|p| &p.tests).collect();
+            if cell.starts_with("not tested") {
+                if tests.iter().any(|t| t.ci.is_some()) {
+                    problems.push(format!("{at}: says not tested, the report tests it"));
+                }
+                compared += 1;
+                continue;
+            }
+            let said = cell
+                .strip_prefix("**")
+                .and_then(|c| c.split_once("**"))
+                .map(|(v, _)| v);
+            let verdicts: Vec<Verdict> = parts.iter().map(|p| p.verdict).collect();
+            match said {
+                Some(v) if verdicts.iter().all(|p| verdict_name(*p) == v) => {}
+                _ => problems.push(format!(
+                    "{at}: {:?}, the report's verdict is {:?}",
+                    said,
+                    verdicts
+                        .iter()
+                        .map(|v| verdict_name(*v))
+                        .collect::<Vec<_>>()
+                )),
+            }
+            let numbers = signed_numbers(cell);
+            let allowed: Vec<f64> = tests
+                .iter()
+                .filter_map(|t| t.ci.as_ref())
+                .flat_map(|ci| [ci.observed, ci.lo, ci.hi])
+                .collect();
+            for n in &numbers {
+                if !allowed.iter().any(|a| close(*a, *n)) {
+                    problems.push(format!(
+                        "{at}: {n:+.1} is none of the report's {allowed:.1?}"
+                    ));
+                }
+            }
+            if !numbers.is_empty() {
+                for ci in tests.iter().filter_map(|t| t.ci.as_ref()) {
+                    if !numbers.iter().any(|n| close(*n, ci.observed)) {
+                        problems.push(format!("{at}: the contrast {:+.1} is missing", ci.observed));
+                    }
+                }
+            }
+            compared += 1;
+        }
+    }
+    assert!(
+        problems.is_empty(),
+        "{file}'s claims table differs from the report's claims of the committed records:\n{}",
+        problems.join("\n")
+    );
+    compared
+}
+
+#[test]
+fn the_claims_table_reads_as_the_report_of_the_committed_records() {
+    let by_reading = claims_by_reading();
+    let compared = check_claims("docs/REPRODUCTION.md", &by_reading);
+    // 8 rows × 2 readings.
+    assert!(compared >= 16, "only {compared} cells compared");
+}
+
+#[test]
+fn a_changed_verdict_or_contrast_in_the_claims_table_is_caught() {
+    let by_reading = claims_by_reading();
+    let text = std::fs::read_to_string(repo().join("docs/REPRODUCTION.md")).unwrap();
+    let row = text
+        .lines()
+        .find(|l| l.starts_with("| 2: SPL drops with r_depth |"))
+        .expect("the r_depth SPL row");
+    let dir = tempfile::tempdir().unwrap();
+    for (changed_row, needle) in [
+        (
+            row.replacen("**supported**", "**contradicted**", 1),
+            "contradicted",
+        ),
+        (row.replacen("+9.1", "+9.4", 1), "+9.4"),
+    ] {
+        let file = dir.path().join("doc.md");
+        std::fs::write(&file, text.replacen(row, &changed_row, 1)).unwrap();
+        let caught = std::panic::catch_unwind(|| check_claims(file.to_str().unwrap(), &by_reading));
+        let message = caught.expect_err("the change is caught");
+        let message = message
+            .downcast_ref::<String>()
+            .cloned()
+            .unwrap_or_default();
+        assert!(message.contains(needle), "{message}");
+    }
 }
