@@ -3,6 +3,7 @@
 //! results/compact-reference` writes it, so a table cannot go stale when a run lands, nor be
 //! edited by hand. Bold is not compared (a table of a few columns bolds its own best), nor are
 //! the random and oracle rows (their results are computed by `--baselines`, not committed).
+//! Per-room tables (`| model | room | …`) are compared with the report's `rooms.md` alike.
 //! The claims table of `docs/REPRODUCTION.md` is held to the report's claim tests the same way:
 //! each verdict, and each contrast and interval bound it quotes.
 #![allow(clippy::unwrap_used, reason = "a failed setup is a failed test")]
@@ -110,17 +111,52 @@ type Rows = BTreeMap<String, BTreeMap<String, String>>;
 fn rows_of(markdown: &str) -> Rows {
     let found = tables(markdown);
     assert_eq!(found.len(), 1, "one table in\n{markdown}");
-    let t = &found[0];
-    let keys = column_keys(&t.header);
+    labelled_rows(&found[0])
+}
+
+/// Whether a table has a `room` column after `model` (the report's `rooms.md`).
+fn has_rooms(header: &[String]) -> bool {
+    header.get(1).is_some_and(|h| h == "room")
+}
+
+/// A row's label: its model, and for a per-room table `model / room`.
+fn label_of(row: &[String], rooms: bool) -> String {
+    if rooms {
+        format!("{} / {}", row[0], row[1])
+    } else {
+        row[0].clone()
+    }
+}
+
+/// The rows of a parsed table by label, each a map from column key to cell.
+fn labelled_rows(t: &MdTable) -> Rows {
+    let rooms = has_rooms(&t.header);
+    let skip = usize::from(rooms);
+    let keys = column_keys(&t.header[skip..]);
     t.rows
         .iter()
         .map(|r| {
             let by_key = keys
                 .iter()
                 .cloned()
-                .zip(r[1..].iter().map(|c| normalise(c)))
+                .zip(r[1 + skip..].iter().map(|c| normalise(c)))
                 .collect();
-            (r[0].clone(), by_key)
+            (label_of(r, rooms), by_key)
+        })
+        .collect()
+}
+
+/// The report's per-room tables (`rooms.md`) of one reading, by metric.
+fn room_rows(t: &study::study::Table) -> BTreeMap<Metric, Rows> {
+    tables(&table::rooms_markdown(t, &[]))
+        .iter()
+        .map(|found| {
+            let metric = if found.heading.starts_with("SPL") {
+                Metric::Spl
+            } else {
+                Metric::Sr
+            };
+            (metric, labelled_rows(found))
         })
         .collect()
 }
@@ -145,6 +181,19 @@ static STUDY: LazyLock<study::study::Study> = LazyLock::new(|| {
 /// The report's tables of the committed compact records, by (reading, metric), and the paper's
 /// by metric.
 type Generated = (BTreeMap<(Reading, Metric), Rows>, BTreeMap<Metric, Rows>);
+
+/// The report's per-room rows of the committed compact records, by (reading, metric).
+static ROOMS: LazyLock<BTreeMap<(Reading, Metric), Rows>> = LazyLock::new(|| {
+    STUDY
+        .tables
+        .iter()
+        .flat_map(|t| {
+            room_rows(t)
+                .into_iter()
+                .map(|(metric, rows)| ((t.reading, metric), rows))
+        })
+        .collect()
+});
 
 /// [`generated`], built once for all the tests of this file.
 static GENERATED: LazyLock<Generated> = LazyLock::new(generated);
@@ -224,13 +273,22 @@ fn check(
         } else {
             None
         };
-        let keys = column_keys(&t.header);
+        let rooms = has_rooms(&t.header);
+        let skip = usize::from(rooms);
+        let keys = column_keys(&t.header[skip..]);
         let mut rows_here = 0;
         for row in &t.rows {
             let label = &row[0];
             let want = match source(label, section) {
                 Some(Source::Baseline) => continue,
+                Some(Source::Paper(_)) if rooms => {
+                    problems.push(format!("{at}: row {label:?}: the paper has no rooms"));
+                    continue;
+                }
                 Some(Source::Paper(model)) => paper[&metric].get(&model),
+                Some(Source::Ours(reading, model)) if rooms => ROOMS
+                    .get(&(reading, metric))
+                    .and_then(|rows| rows.get(&format!("{model} / {}", row[1]))),
                 Some(Source::Ours(reading, model)) => ours
                     .get(&(reading, metric))
                     .and_then(|rows| rows.get(&model)),
@@ -245,7 +303,7 @@ fn check(
                 problems.push(format!("{at}: row {label:?}: the report has no such row"));
                 continue;
             };
-            for (key, cell) in keys.iter().zip(&row[1..]) {
+            for (key, cell) in keys.iter().zip(&row[1 + skip..]) {
                 let have = normalise(cell);
                 let expected = want.get(key).cloned().unwrap_or_default();
                 if have != expected {
