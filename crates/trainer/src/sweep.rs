@@ -523,7 +523,7 @@ mod tests {
     #[test]
     fn the_shipped_sweeps_plan() {
         let configs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
-        for (file, count) in [
+        let shipped = [
             ("sweep-quick.toml", 4),
             ("studies/adam-eps.toml", 10),
             ("studies/paper-text.toml", 80),
@@ -534,9 +534,20 @@ mod tests {
             ("studies/reward-scale-code.toml", 4),
             ("studies/reward-scale-binary.toml", 3),
             ("studies/reward-scale-seeds.toml", 4),
-        ] {
+            ("studies/reward-scale-lr.toml", 3),
+            ("studies/reward-scale-batch.toml", 2),
+        ];
+        for (file, count) in shipped {
             let runs = Sweep::load(&configs.join(file)).unwrap().runs().unwrap();
             assert_eq!(runs.len(), count, "{file}");
+        }
+        // Every shipped study file is planned above, so none is left unchecked.
+        for entry in std::fs::read_dir(configs.join("studies")).unwrap() {
+            let name = format!("studies/{}", entry.unwrap().file_name().to_string_lossy());
+            assert!(
+                shipped.iter().any(|(file, _)| *file == name),
+                "{name} is not in the_shipped_sweeps_plan"
+            );
         }
         let paper = Sweep::load(&configs.join("studies/paper-text.toml")).unwrap();
         for r in paper.runs().unwrap() {
