@@ -119,10 +119,15 @@ fn has_rooms(header: &[String]) -> bool {
     header.get(1).is_some_and(|h| h == "room")
 }
 
+/// The label of a per-room row: `model / room`.
+fn room_label(model: &str, room: &str) -> String {
+    format!("{model} / {room}")
+}
+
 /// A row's label: its model, and for a per-room table `model / room`.
 fn label_of(row: &[String], rooms: bool) -> String {
     if rooms {
-        format!("{} / {}", row[0], row[1])
+        room_label(&row[0], &row[1])
     } else {
         row[0].clone()
     }
@@ -288,7 +293,7 @@ fn check(
                 Some(Source::Paper(model)) => paper[&metric].get(&model),
                 Some(Source::Ours(reading, model)) if rooms => ROOMS
                     .get(&(reading, metric))
-                    .and_then(|rows| rows.get(&format!("{model} / {}", row[1]))),
+                    .and_then(|rows| rows.get(&room_label(&model, &row[1]))),
                 Some(Source::Ours(reading, model)) => ours
                     .get(&(reading, metric))
                     .and_then(|rows| rows.get(&model)),
@@ -337,6 +342,17 @@ fn the_documents_tables_read_as_the_report_of_the_committed_records() {
     assert!(compared >= 30, "only {compared} rows compared");
 }
 
+/// The message of a check that must have failed.
+fn panic_message<T>(caught: std::thread::Result<T>) -> String {
+    let Err(payload) = caught else {
+        panic!("the change was not caught");
+    };
+    payload
+        .downcast_ref::<String>()
+        .cloned()
+        .unwrap_or_default()
+}
+
 #[test]
 fn a_changed_cell_is_caught() {
     let (ours, paper) = &*GENERATED;
@@ -350,15 +366,10 @@ fn a_changed_cell_is_caught() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("doc.md"), changed).unwrap();
     let file = dir.path().join("doc.md");
-    let caught = std::panic::catch_unwind(|| {
+    let message = panic_message(std::panic::catch_unwind(|| {
         // `check` reads relative to the repository; an absolute path replaces it.
         check(file.to_str().unwrap(), ours, paper)
-    });
-    let message = caught.expect_err("the changed cell is caught");
-    let message = message
-        .downcast_ref::<String>()
-        .cloned()
-        .unwrap_or_default();
+    }));
     assert!(message.contains("99.9 (9.9)"), "{message}");
 }
 
@@ -375,38 +386,44 @@ fn column_keys_carry_the_bucket_over() {
     assert_eq!(normalise("—"), "");
 }
 
-/// The claims the report tests on the committed records, by reading.
-fn claims_by_reading() -> BTreeMap<Reading, TableClaims> {
+/// The claims the report tests on the committed records, by reading, built once for the
+/// tests of this file (each bootstraps every contrast).
+static CLAIMS: LazyLock<BTreeMap<Reading, TableClaims>> = LazyLock::new(|| {
     STUDY
         .tables
         .iter()
         .map(|t| (t.reading, study::claims::test_claims(t)))
         .collect()
-}
+});
 
 /// The parts of `claims` a row of the documents' claims table stands for, from its `test`
 /// cell: `SR L≥1, best distance − best sparse` is 1a, `SPL L≥5, r_bin − r_area` the part
 /// "2: SPL of r_area is below that of r_bin at L≥5", and so on.
 fn parts_of<'a>(test: &str, claims: &'a TableClaims) -> Vec<&'a Part> {
-    let all = claims.claims.iter().flat_map(|c| &c.parts);
     let test = test.replace('−', "-");
-    let wanted: Box<dyn Fn(&str) -> bool> = if test.starts_with("SR L≥1, best distance") {
-        Box::new(|t| t.starts_with("1a:"))
+    // The start of the parts' titles (a claim-2 part's whole title, which no other extends).
+    let title = if test.starts_with("SR L≥1, best distance") {
+        "1a:".to_owned()
     } else if test.starts_with("SR L≥5, best distance") {
-        Box::new(|t| t.starts_with("1b:"))
+        "1b:".to_owned()
     } else if test.starts_with("(L≥5 gain) - (L≥1 gain)") {
-        Box::new(|t| t.starts_with("1c:"))
+        "1c:".to_owned()
     } else if test.starts_with("SR gain") {
-        Box::new(|t| t.starts_with("3:"))
-    } else if let Some(rest) = test.strip_prefix("SPL ") {
-        let (bucket, pair) = rest.split_once(", ").unwrap_or(("", ""));
-        let (base, dist) = pair.split_once(" - ").unwrap_or(("", ""));
-        let title = format!("2: SPL of {dist} is below that of {base} at {bucket}");
-        Box::new(move |t| t == title)
+        "3:".to_owned()
+    } else if let Some(rest) = test.strip_prefix("SPL ")
+        && let Some((bucket, pair)) = rest.split_once(", ")
+        && let Some((base, dist)) = pair.split_once(" - ")
+    {
+        format!("2: SPL of {dist} is below that of {base} at {bucket}")
     } else {
-        Box::new(|_| false)
+        return Vec::new();
     };
-    all.filter(|p| wanted(&p.title)).collect()
+    claims
+        .claims
+        .iter()
+        .flat_map(|c| &c.parts)
+        .filter(|p| p.title.starts_with(&title))
+        .collect()
 }
 
 /// The signed numbers of a cell (`+0.4`, `−64.2`), which must each be a contrast or an interval
@@ -497,9 +514,9 @@ fn check_claims(file: &str, by_reading: &BTreeMap<Reading, TableClaims>) -> usiz
                 )),
             }
             let numbers = signed_numbers(cell);
-            let allowed: Vec<f64> = tests
+            let intervals: Vec<_> = tests.iter().filter_map(|t| t.ci.as_ref()).collect();
+            let allowed: Vec<f64> = intervals
                 .iter()
-                .filter_map(|t| t.ci.as_ref())
                 .flat_map(|ci| [ci.observed, ci.lo, ci.hi])
                 .collect();
             for n in &numbers {
@@ -510,7 +527,7 @@ fn check_claims(file: &str, by_reading: &BTreeMap<Reading, TableClaims>) -> usiz
                 }
             }
             if !numbers.is_empty() {
-                for ci in tests.iter().filter_map(|t| t.ci.as_ref()) {
+                for ci in &intervals {
                     if !numbers.iter().any(|n| close(*n, ci.observed)) {
                         problems.push(format!("{at}: the contrast {:+.1} is missing", ci.observed));
                     }
@@ -529,15 +546,13 @@ fn check_claims(file: &str, by_reading: &BTreeMap<Reading, TableClaims>) -> usiz
 
 #[test]
 fn the_claims_table_reads_as_the_report_of_the_committed_records() {
-    let by_reading = claims_by_reading();
-    let compared = check_claims("docs/REPRODUCTION.md", &by_reading);
+    let compared = check_claims("docs/REPRODUCTION.md", &CLAIMS);
     // 8 rows × 2 readings.
     assert!(compared >= 16, "only {compared} cells compared");
 }
 
 #[test]
 fn a_changed_verdict_or_contrast_in_the_claims_table_is_caught() {
-    let by_reading = claims_by_reading();
     let text = std::fs::read_to_string(repo().join("docs/REPRODUCTION.md")).unwrap();
     let row = text
         .lines()
@@ -553,12 +568,9 @@ fn a_changed_verdict_or_contrast_in_the_claims_table_is_caught() {
     ] {
         let file = dir.path().join("doc.md");
         std::fs::write(&file, text.replacen(row, &changed_row, 1)).unwrap();
-        let caught = std::panic::catch_unwind(|| check_claims(file.to_str().unwrap(), &by_reading));
-        let message = caught.expect_err("the change is caught");
-        let message = message
-            .downcast_ref::<String>()
-            .cloned()
-            .unwrap_or_default();
+        let message = panic_message(std::panic::catch_unwind(|| {
+            check_claims(file.to_str().unwrap(), &CLAIMS)
+        }));
         assert!(message.contains(needle), "{message}");
     }
 }
