@@ -85,8 +85,9 @@ echo "runs of $sweep already done before submitting (the tasks skip them): $befo
 grep 'sweep ' "$work/sweep.sbatch"
 sbatch --wait "$work/sweep.sbatch"
 echo "jobs left in the queue: $(squeue -h | wc -l)"
-"$bin" sweep "$sweep" --dry-run
-if "$bin" sweep "$sweep" --dry-run | tail -n +2 | grep -vq ' done '; then
+after=$("$bin" sweep "$sweep" --dry-run)
+echo "$after"
+if tail -n +2 <<< "$after" | grep -vq ' done '; then
     echo "error: some runs of the sweep are not done" >&2
     exit 1
 fi
@@ -97,6 +98,6 @@ while read -r _ _ dir; do
         echo "error: $dir was not evaluated (no selection.json)" >&2
         missing=1
     fi
-done < <("$bin" sweep "$sweep" --dry-run | tail -n +2)
+done < <(tail -n +2 <<< "$after")
 [ "$missing" = 0 ] || exit 1
 echo "every run of $sweep is done and evaluated; the tasks' logs are in the sweep's slurm/ folder"
